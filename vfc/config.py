@@ -1,0 +1,409 @@
+"""Configuration: the parameter table (single source) and the TOML loader that validates against it.
+
+Every parameter is declared once, as a field of a frozen section dataclass with its range, unit and
+description in the field's metadata. The same declarations back loading and validation here, the
+generated docs (`vfc params --markdown`) and the MAVLink parameter protocol (the `param` name).
+SI units throughout; world frame ENU (x east, y north, z up), body frame FLU, ZYX Euler angles.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from vfc.errors import ConfigError
+
+_PREFIX = {
+    "vehicle": "VEH",
+    "scenario": "SCN",
+    "position": "POS",
+    "attitude": "ATT",
+    "rotor": "ROT",
+    "control": "CTL",
+    "sim": "SIM",
+}
+
+
+def _p(
+    default: Any,
+    lo: float | None,
+    hi: float | None,
+    unit: str,
+    doc: str,
+    *,
+    param: str | None = None,
+    choices: tuple[str, ...] | None = None,
+) -> Any:
+    """Declare one parameter: default, inclusive range [lo, hi] (None: unbounded), unit, description."""
+    meta = {"min": lo, "max": hi, "unit": unit, "doc": doc, "param": param, "choices": choices}
+    return field(default=default, metadata=meta)
+
+
+@dataclass(frozen=True, slots=True)
+class VehicleConfig:
+    """Table 1 of the paper (quadrotor system parameters), plus the drag coefficient it leaves out."""
+
+    mass: float = _p(0.652, 0.01, 100.0, "kg", "mass m (Table 1)")
+    gravity: float = _p(9.8, 0.0, 30.0, "m/s^2", "gravity g (Table 1)")
+    jx: float = _p(1.3215e-4, 1e-7, 10.0, "kg m^2", "inertia J_x (Table 1)")
+    jy: float = _p(1.2522e-4, 1e-7, 10.0, "kg m^2", "inertia J_y (Table 1)")
+    jz: float = _p(2.3527e-4, 1e-7, 10.0, "kg m^2", "inertia J_z (Table 1)")
+    jr: float = _p(2.3e-3, 1e-9, 1.0, "kg m^2", "rotor inertia j_r (Table 1; see PAPER-NOTES 10)")
+    b: float = _p(2.103e-4, 1e-9, 1.0, "N/(rad/s)^2", "thrust coefficient b (Table 1)")
+    km: float = _p(2.091e-6, 1e-12, 1.0, "N m/(rad/s)^2", "torque coefficient k_m (Table 1)")
+    cv: float = _p(0.6e-4, 0.0, 1.0, "N m/(rad/s)", "rotor viscous friction c_v (Table 1)")
+    arm: float = _p(0.12, 0.01, 5.0, "m", "arm length l (Table 1)")
+    cd: float = _p(0.01, 0.0, 10.0, "kg/m", "quadratic drag C_d (not in the paper; gap 3)")
+
+
+@dataclass(frozen=True, slots=True)
+class ScenarioConfig:
+    """The paper's simulation scenario: initial state, setpoint, saturation bounds, pulse disturbance."""
+
+    x0: float = _p(0.0, -1e4, 1e4, "m", "initial position x (ENU east)")
+    y0: float = _p(0.0, -1e4, 1e4, "m", "initial position y (ENU north)")
+    z0: float = _p(0.0, -1e4, 1e4, "m", "initial position z (up)")
+    yaw0: float = _p(0.0, -math.pi, math.pi, "rad", "initial yaw (ENU, from east, CCW)")
+    x_d: float = _p(0.5, -1e4, 1e4, "m", "position setpoint x")
+    y_d: float = _p(0.8, -1e4, 1e4, "m", "position setpoint y")
+    z_d: float = _p(1.0, -1e4, 1e4, "m", "position setpoint z")
+    yaw_d: float = _p(0.1, -math.pi, math.pi, "rad", "yaw setpoint")
+    tau_h: float = _p(0.1, 0.0, 1e6, "N m", "motor torque upper bound tau_h (gap 4)")
+    tau_b: float = _p(0.0, -1e6, 1e6, "N m", "motor torque lower bound tau_b (gap 4)")
+    pulse_time: float = _p(5.0, 0.0, 1e6, "s", "start of the pulse disturbance", param="SCN_PULSE_T")
+    pulse_duration: float = _p(0.1, 0.0, 1e3, "s", "length of the pulse", param="SCN_PULSE_DUR")
+    pulse_fx: float = _p(1.304, -1e3, 1e3, "N", "pulse force along x (ENU); D1 = F/m")
+    pulse_fy: float = _p(1.304, -1e3, 1e3, "N", "pulse force along y (ENU)")
+    pulse_fz: float = _p(1.304, -1e3, 1e3, "N", "pulse force along z (ENU)")
+    pulse_tx: float = _p(0.0, -10.0, 10.0, "N m", "pulse body torque about x (FLU)")
+    pulse_ty: float = _p(0.0, -10.0, 10.0, "N m", "pulse body torque about y (FLU)")
+    pulse_tz: float = _p(0.0, -10.0, 10.0, "N m", "pulse body torque about z (FLU)")
+    pulse_rotor: float = _p(0.0, -10.0, 10.0, "N m", "pulse rotor torque d_i on every rotor")
+    wind_x: float = _p(0.0, -50.0, 50.0, "m/s", "steady wind x (ENU)")
+    wind_y: float = _p(0.0, -50.0, 50.0, "m/s", "steady wind y (ENU)")
+    wind_z: float = _p(0.0, -50.0, 50.0, "m/s", "steady wind z (ENU)")
+    ground: bool = _p(True, None, None, "", "ground contact at z = 0")
+
+    def check(self) -> None:
+        if self.tau_b >= self.tau_h:
+            raise ValueError(f"tau_b = {self.tau_b} must be below tau_h = {self.tau_h}")
+
+
+@dataclass(frozen=True, slots=True)
+class PositionConfig:
+    """Position loop (Table 2): NFTSM surface s1 = e' + alpha e + lambda(e), adaptive d1 estimate."""
+
+    alpha_x: float = _p(10.0, 0.0, 1e3, "1/s", "alpha_1,x (Table 2)")
+    alpha_y: float = _p(10.0, 0.0, 1e3, "1/s", "alpha_1,y (Table 2)")
+    alpha_z: float = _p(11.0, 0.0, 1e3, "1/s", "alpha_1,z (Table 2)")
+    beta_x: float = _p(1.0, 0.0, 1e3, "", "beta_1,x (Table 2)")
+    beta_y: float = _p(1.0, 0.0, 1e3, "", "beta_1,y (Table 2)")
+    beta_z: float = _p(1.0, 0.0, 1e3, "", "beta_1,z (Table 2)")
+    gamma_x: float = _p(3.0, 0.0, 1e3, "1/s", "gamma_1,x (Table 2)")
+    gamma_y: float = _p(3.0, 0.0, 1e3, "1/s", "gamma_1,y (Table 2)")
+    gamma_z: float = _p(5.0, 0.0, 1e3, "1/s", "gamma_1,z (Table 2)")
+    xi_x: float = _p(1.0, 0.0, 1e3, "", "xi_1,x (Table 2)")
+    xi_y: float = _p(1.0, 0.0, 1e3, "", "xi_1,y (Table 2)")
+    xi_z: float = _p(1.0, 0.0, 1e3, "", "xi_1,z (Table 2)")
+    r_x: float = _p(0.1, 0.0, 1e3, "", "adaptation gain r_1,x (not in the paper; gap 3)")
+    r_y: float = _p(0.1, 0.0, 1e3, "", "adaptation gain r_1,y (gap 3)")
+    r_z: float = _p(0.1, 0.0, 1e3, "", "adaptation gain r_1,z (gap 3)")
+    m: int = _p(3, 1, 99, "", "exponent numerator m_1, odd (Table 2)")
+    n: int = _p(5, 1, 99, "", "exponent denominator n_1, odd, m_1 < n_1 (Table 2)")
+    mu: float = _p(0.6, 0.0, 1.0, "", "reaching exponent mu_1, 0 < mu < 1 (Table 2)")
+    es: float = _p(0.01, 1e-6, 10.0, "m", "lambda switch point e_s1 (Table 2)")
+    tilt_max: float = _p(0.6, 0.05, 1.5, "rad", "tilt limit of the thrust inversion (gap 5)")
+    az_min: float = _p(2.0, 0.1, 100.0, "m/s^2", "floor on the vertical thrust acceleration (gap 5)")
+    acc_max: float = _p(30.0, 1.0, 1e3, "m/s^2", "limit on the thrust acceleration |u1| (gap 5)")
+
+    def check(self) -> None:
+        _check_exponents(self.m, self.n, self.mu)
+
+
+@dataclass(frozen=True, slots=True)
+class AttitudeConfig:
+    """Attitude loop (Table 2): NFTSM surface on the Euler angle error, adaptive d2 estimate."""
+
+    alpha_roll: float = _p(8.0, 0.0, 1e3, "1/s", "alpha_2,phi (Table 2)", param="ATT_ALPHA_R")
+    alpha_pitch: float = _p(8.0, 0.0, 1e3, "1/s", "alpha_2,theta (Table 2)", param="ATT_ALPHA_P")
+    alpha_yaw: float = _p(9.0, 0.0, 1e3, "1/s", "alpha_2,psi (Table 2)", param="ATT_ALPHA_Y")
+    beta_roll: float = _p(0.5, 0.0, 1e3, "", "beta_2,phi (Table 2)", param="ATT_BETA_R")
+    beta_pitch: float = _p(0.5, 0.0, 1e3, "", "beta_2,theta (Table 2)", param="ATT_BETA_P")
+    beta_yaw: float = _p(0.5, 0.0, 1e3, "", "beta_2,psi (Table 2)", param="ATT_BETA_Y")
+    gamma_roll: float = _p(2.0, 0.0, 1e3, "1/s", "gamma_2,phi (Table 2)", param="ATT_GAMMA_R")
+    gamma_pitch: float = _p(2.0, 0.0, 1e3, "1/s", "gamma_2,theta (Table 2)", param="ATT_GAMMA_P")
+    gamma_yaw: float = _p(3.0, 0.0, 1e3, "1/s", "gamma_2,psi (Table 2)", param="ATT_GAMMA_Y")
+    xi_roll: float = _p(1.0, 0.0, 1e3, "", "xi_2,phi (not in the paper; gap 3)", param="ATT_XI_R")
+    xi_pitch: float = _p(1.0, 0.0, 1e3, "", "xi_2,theta (gap 3)", param="ATT_XI_P")
+    xi_yaw: float = _p(1.0, 0.0, 1e3, "", "xi_2,psi (gap 3)", param="ATT_XI_Y")
+    r_roll: float = _p(1.0, 0.0, 1e4, "", "adaptation gain r_2,phi (gap 3)", param="ATT_R_R")
+    r_pitch: float = _p(1.0, 0.0, 1e4, "", "adaptation gain r_2,theta (gap 3)", param="ATT_R_P")
+    r_yaw: float = _p(1.0, 0.0, 1e4, "", "adaptation gain r_2,psi (gap 3)", param="ATT_R_Y")
+    m: int = _p(3, 1, 99, "", "exponent numerator m_2, odd (Table 2)")
+    n: int = _p(5, 1, 99, "", "exponent denominator n_2, odd, m_2 < n_2 (Table 2)")
+    mu: float = _p(0.6, 0.0, 1.0, "", "reaching exponent mu_2 (Table 2)")
+    es: float = _p(0.01, 1e-6, 10.0, "rad", "lambda switch point e_s2 (Table 2)")
+    kinematics: str = _p(
+        "body",
+        None,
+        None,
+        "",
+        "body: Phi' = Omega as printed; euler: exact W(Phi) (gap 6)",
+        choices=("body", "euler"),
+    )
+
+    def check(self) -> None:
+        _check_exponents(self.m, self.n, self.mu)
+
+
+@dataclass(frozen=True, slots=True)
+class RotorConfig:
+    """Rotor speed loop (Table 2): s = e + kappa int e, sliding-mode disturbance observer."""
+
+    kappa: float = _p(5.0, 0.0, 1e4, "1/s", "kappa_i (Table 2)")
+    eps: float = _p(0.1, 0.0, 1e4, "rad/s^2", "epsilon_i, switching gain (Table 2)")
+    k: float = _p(2.0, 0.0, 1e4, "1/s", "k_i, proportional gain (Table 2)")
+    eta: float = _p(0.5, 0.0, 1e4, "rad/s^2", "eta_i, observer margin (Table 2)")
+    d_bound: float = _p(1.0, 0.0, 1e6, "rad/s^2", "D_i, bound of Delta Gamma (Table 2)", param="ROT_D")
+
+
+@dataclass(frozen=True, slots=True)
+class ControlConfig:
+    """Choices the paper leaves open: lambda form, filters, boundary layer, anti-windup (gaps 1, 7-9, 13)."""
+
+    lambda_form: str = _p(
+        "scaled",
+        None,
+        None,
+        "",
+        "paper: k1, k2 as printed; scaled: times beta (C1 at e_s, gap 1)",
+        choices=("paper", "scaled"),
+        param="CTL_LAMBDA",
+    )
+    att_filter_wn: float = _p(
+        50.0, 1.0, 1e4, "rad/s", "attitude command filter bandwidth (gap 7)", param="CTL_ATT_WN"
+    )
+    att_filter_zeta: float = _p(
+        1.0, 0.1, 10.0, "", "attitude command filter damping (gap 7)", param="CTL_ATT_ZETA"
+    )
+    rotor_filter_tau: float = _p(
+        0.005, 1e-4, 1.0, "s", "omega_d filter time constant (gap 7)", param="CTL_ROT_TAU"
+    )
+    boundary_layer: float = _p(
+        0.0, 0.0, 100.0, "", "phi of sat(s/phi) for sgn; 0: pure sgn (gap 13)", param="CTL_BLAYER"
+    )
+    antiwindup: bool = _p(
+        False, None, None, "", "conditional integration, observer on applied torque", param="CTL_ANTIWINDUP"
+    )
+    omega_margin: float = _p(
+        0.95, 0.1, 1.0, "", "share of the torque-bound speed the mixer may ask", param="CTL_W_MARGIN"
+    )
+
+
+@dataclass(frozen=True, slots=True)
+class SimConfig:
+    """Fixed-step simulation settings."""
+
+    dt: float = _p(0.001, 1e-5, 0.01, "s", "base tick and RK4 step")
+    duration: float = _p(10.0, 0.0, 1e5, "s", "default length of `vfc sim`")
+
+
+@dataclass(frozen=True, slots=True)
+class Config:
+    """The whole validated configuration; `source` names the file it came from."""
+
+    vehicle: VehicleConfig = field(default_factory=VehicleConfig)
+    scenario: ScenarioConfig = field(default_factory=ScenarioConfig)
+    position: PositionConfig = field(default_factory=PositionConfig)
+    attitude: AttitudeConfig = field(default_factory=AttitudeConfig)
+    rotor: RotorConfig = field(default_factory=RotorConfig)
+    control: ControlConfig = field(default_factory=ControlConfig)
+    sim: SimConfig = field(default_factory=SimConfig)
+    source: str = "<defaults>"
+
+
+_SECTION_TYPES = {
+    "vehicle": VehicleConfig,
+    "scenario": ScenarioConfig,
+    "position": PositionConfig,
+    "attitude": AttitudeConfig,
+    "rotor": RotorConfig,
+    "control": ControlConfig,
+    "sim": SimConfig,
+}
+
+
+@dataclass(frozen=True, slots=True)
+class ParamSpec:
+    """One row of the parameter table."""
+
+    name: str  # MAVLink-style name, at most 16 characters
+    section: str  # TOML table
+    key: str  # TOML key (and dataclass field)
+    type: type  # float, int, bool or str
+    default: Any
+    min: float | None
+    max: float | None
+    unit: str
+    description: str
+    choices: tuple[str, ...] | None
+
+    def allowed(self) -> str:
+        """Human text of what this parameter accepts."""
+        if self.choices:
+            return "one of " + ", ".join(repr(c) for c in self.choices)
+        if self.type is bool:
+            return "true or false"
+        kind = "an integer" if self.type is int else "a number"
+        if self.min is None and self.max is None:
+            return kind
+        return f"{kind} in [{self.min:g}, {self.max:g}]" + (f" {self.unit}" if self.unit else "")
+
+    def validate(self, value: Any) -> Any:
+        """Return the value converted to this parameter's type, or raise ValueError saying what is allowed."""
+        t = self.type
+        if t is bool:
+            if not isinstance(value, bool):
+                raise ValueError(f"got {value!r}; allowed: {self.allowed()}")
+            return value
+        if t is str:
+            if not isinstance(value, str) or (self.choices and value not in self.choices):
+                raise ValueError(f"got {value!r}; allowed: {self.allowed()}")
+            return value
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueError(f"got {value!r}; allowed: {self.allowed()}")
+        if t is int:
+            if isinstance(value, float) and not value.is_integer():
+                raise ValueError(f"got {value!r}; allowed: {self.allowed()}")
+            value = int(value)
+        else:
+            value = float(value)
+            if not math.isfinite(value):
+                raise ValueError(f"got {value!r}; allowed: {self.allowed()}")
+        if (self.min is not None and value < self.min) or (self.max is not None and value > self.max):
+            raise ValueError(f"got {value!r}; allowed: {self.allowed()}")
+        return value
+
+
+def _build_table() -> tuple[ParamSpec, ...]:
+    rows = []
+    for section, cls in _SECTION_TYPES.items():
+        for f in dataclasses.fields(cls):
+            md = f.metadata
+            name = md["param"] or f"{_PREFIX[section]}_{f.name.upper()}"
+            typ = {"float": float, "int": int, "bool": bool, "str": str}[str(f.type)]
+            rows.append(
+                ParamSpec(
+                    name,
+                    section,
+                    f.name,
+                    typ,
+                    f.default,
+                    md["min"],
+                    md["max"],
+                    md["unit"],
+                    md["doc"],
+                    md["choices"],
+                )
+            )
+    return tuple(rows)
+
+
+PARAMS: tuple[ParamSpec, ...] = _build_table()
+PARAMS_BY_NAME: dict[str, ParamSpec] = {p.name: p for p in PARAMS}
+
+
+def _check_exponents(m: int, n: int, mu: float) -> None:
+    if m % 2 == 0 or n % 2 == 0 or not m < n:
+        raise ValueError(f"m = {m}, n = {n}: both must be positive odd integers with m < n")
+    if not 0.0 < mu < 1.0:
+        raise ValueError(f"mu = {mu} must lie strictly between 0 and 1")
+
+
+def build(values: dict[str, dict[str, Any]], source: str = "<defaults>") -> Config:
+    """Validate nested {section: {key: value}} against the table and return a Config."""
+    sections: dict[str, Any] = {}
+    for name, cls in _SECTION_TYPES.items():
+        given = dict(values.get(name, {}))
+        known = {f.name for f in dataclasses.fields(cls)}
+        for key in given:
+            if key not in known:
+                raise ConfigError(
+                    source, f"{name}.{key}", f"unknown key; allowed keys: {', '.join(sorted(known))}"
+                )
+        clean = {}
+        for spec in (p for p in PARAMS if p.section == name):
+            if spec.key in given:
+                try:
+                    clean[spec.key] = spec.validate(given[spec.key])
+                except ValueError as exc:
+                    raise ConfigError(source, f"{name}.{spec.key}", str(exc)) from None
+        obj = cls(**clean)
+        try:
+            obj.check() if hasattr(obj, "check") else None
+        except ValueError as exc:
+            raise ConfigError(source, name, str(exc)) from None
+        sections[name] = obj
+    for name in values:
+        if name not in _SECTION_TYPES:
+            raise ConfigError(source, name, f"unknown table; allowed tables: {', '.join(_SECTION_TYPES)}")
+    return Config(**sections, source=source)
+
+
+def load(path: str | Path) -> Config:
+    """Read and validate a TOML config; any problem raises ConfigError naming the file and key."""
+    path = Path(path)
+    try:
+        with path.open("rb") as fh:
+            raw = tomllib.load(fh)
+    except FileNotFoundError:
+        raise ConfigError(str(path), "-", "file not found") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(str(path), "-", f"not valid TOML: {exc}") from None
+    for name, table in raw.items():
+        if not isinstance(table, dict):
+            raise ConfigError(str(path), name, "must be a table like [vehicle], not a bare key")
+    return build(raw, source=str(path))
+
+
+def get_value(cfg: Config, spec: ParamSpec) -> Any:
+    """The current value of one parameter in a Config."""
+    return getattr(getattr(cfg, spec.section), spec.key)
+
+
+def with_value(cfg: Config, name: str, value: Any) -> Config:
+    """A new Config with one parameter changed, validated like a config file (raises ConfigError)."""
+    spec = PARAMS_BY_NAME.get(name)
+    if spec is None:
+        raise ConfigError(cfg.source, name, "unknown parameter")
+    try:
+        clean = spec.validate(value)
+    except ValueError as exc:
+        raise ConfigError(cfg.source, name, str(exc)) from None
+    section = dataclasses.replace(getattr(cfg, spec.section), **{spec.key: clean})
+    try:
+        section.check() if hasattr(section, "check") else None
+    except ValueError as exc:
+        raise ConfigError(cfg.source, name, str(exc)) from None
+    return dataclasses.replace(cfg, **{spec.section: section})
+
+
+def markdown_table() -> str:
+    """The parameter table as Markdown, for docs/parameters.md."""
+    lines = [
+        "| name | config key | type | default | min | max | unit | description |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for p in PARAMS:
+        rng = ("", "") if p.min is None else (f"{p.min:g}", f"{p.max:g}")
+        default = p.default if not isinstance(p.default, float) else f"{p.default:g}"
+        typ = p.type.__name__ + (f" ({'/'.join(p.choices)})" if p.choices else "")
+        lines.append(
+            f"| {p.name} | {p.section}.{p.key} | {typ} | {default} | {rng[0]} | {rng[1]} "
+            f"| {p.unit} | {p.description} |"
+        )
+    return "\n".join(lines) + "\n"

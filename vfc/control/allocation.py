@@ -1,0 +1,60 @@
+"""Inverse mixer with torque-priority desaturation (PAPER-NOTES 8): (T, tau_a) -> rotor speed setpoints."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from vfc.config import Config
+
+
+@dataclass(frozen=True, slots=True)
+class Allocation:
+    """Inverse of the paper's mixing matrix, and the largest squared speed the torque bound can hold."""
+
+    inv_4b: float
+    inv_2lb: float
+    inv_4km: float
+    wsq_max: float  # (rad/s)^2
+
+    @classmethod
+    def from_config(cls, cfg: Config) -> Allocation:
+        v, s = cfg.vehicle, cfg.scenario
+        # Steady state of j_r w' = tau_h - k_m w^2 - c_v w: the fastest speed tau_h can hold.
+        w_max = (-v.cv + math.sqrt(v.cv * v.cv + 4.0 * v.km * max(s.tau_h, 0.0))) / (2.0 * v.km)
+        w_max *= cfg.control.omega_margin
+        return cls(1.0 / (4.0 * v.b), 1.0 / (2.0 * v.arm * v.b), 1.0 / (4.0 * v.km), w_max * w_max)
+
+
+def allocate(
+    thrust: float, t1: float, t2: float, t3: float, a: Allocation
+) -> tuple[float, float, float, float]:
+    """Squared speeds w_i^2 = M^-1 [T, tau]; if any leaves [0, w_max^2], keep roll/pitch first, then
+    move the collective, then scale yaw down; returns the rotor speed setpoints w_d,i in rad/s."""
+    top = a.wsq_max
+    c = thrust * a.inv_4b
+    r = t1 * a.inv_2lb
+    p = t2 * a.inv_2lb
+    y = t3 * a.inv_4km
+    rp = (-p, -r, p, r)  # roll/pitch share of each rotor
+    yw = (-y, y, -y, y)  # yaw share
+    q = [c + rp[i] + yw[i] for i in range(4)]
+    if min(q) >= 0.0 and max(q) <= top:
+        return (math.sqrt(q[0]), math.sqrt(q[1]), math.sqrt(q[2]), math.sqrt(q[3]))
+    lo, hi = min(rp), max(rp)
+    if hi - lo > top:  # roll/pitch alone do not fit: scale them, no yaw
+        k = top / (hi - lo)
+        rp = tuple(v * k for v in rp)
+        lo, hi = lo * k, hi * k
+        yw = (0.0, 0.0, 0.0, 0.0)
+    c = min(max(c, -lo), top - hi)  # collective moved as little as keeps roll/pitch whole
+    ky = 1.0
+    for i in range(4):  # largest yaw share that still fits every rotor
+        base = c + rp[i]
+        if yw[i] > 0.0 and base + yw[i] > top:
+            ky = min(ky, (top - base) / yw[i])
+        elif yw[i] < 0.0 and base + yw[i] < 0.0:
+            ky = min(ky, -base / yw[i])
+    ky = max(ky, 0.0)
+    out = [min(max(c + rp[i] + ky * yw[i], 0.0), top) for i in range(4)]
+    return (math.sqrt(out[0]), math.sqrt(out[1]), math.sqrt(out[2]), math.sqrt(out[3]))

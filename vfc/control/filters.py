@@ -1,0 +1,26 @@
+"""Command filters that supply the feed-forward derivatives the paper leaves unspecified (PAPER-NOTES 7)."""
+
+from __future__ import annotations
+
+import math
+
+
+def wrap_pi(a: float) -> float:
+    """Angle wrapped to [-pi, pi)."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def second_order(
+    x: float, v: float, target: float, wn: float, zeta: float, dt: float
+) -> tuple[float, float, float]:
+    """x'' = wn^2 (target - x) - 2 zeta wn x', semi-implicit Euler step: returns (x, x', x'')."""
+    a = wn * wn * (target - x) - 2.0 * zeta * wn * v
+    v = v + a * dt
+    return x + v * dt, v, a
+
+
+def first_order(x: float, target: float, tau: float, dt: float) -> tuple[float, float]:
+    """x' = (target - x) / tau, exact discretisation for a held target: returns (x, x')."""
+    d = (target - x) / tau
+    k = 1.0 - math.exp(-dt / tau)
+    return x + (target - x) * k, d

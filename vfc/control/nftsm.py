@@ -1,0 +1,81 @@
+"""The nonsingular fast terminal sliding surface shared by the position and attitude loops.
+
+s = e' + alpha e + lambda(e)      (paper, eq. for s_{1,i} and s_{2,i})
+lambda(e) = beta sig(e)^(m/n)                 for |e| >= e_s
+          = k1 e + k2 e^2 sgn(e)              for |e| <  e_s
+k1 = (2 - m/n) e_s^(m/n - 1),  k2 = (m/n - 1) e_s^(m/n - 2)   (as printed: C1 only when beta = 1)
+The `scaled` form multiplies k1, k2 by beta, which makes lambda continuous and C1 at e_s for every beta
+(PAPER-NOTES 1). Odd roots of negative numbers are sign(x) |x|^p (PAPER-NOTES 2).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+def sig(x: float, p: float) -> float:
+    """sign(x) |x|^p: the real odd root the paper means by x^(m/n) and s^mu (PAPER-NOTES 2)."""
+    if x >= 0.0:
+        return x**p
+    return -((-x) ** p)
+
+
+def sat_unit(x: float, width: float) -> float:
+    """sgn(x) when width == 0, else the boundary layer sat(x / width) (PAPER-NOTES 13)."""
+    if width <= 0.0:
+        return 1.0 if x > 0.0 else -1.0 if x < 0.0 else 0.0
+    y = x / width
+    return 1.0 if y > 1.0 else -1.0 if y < -1.0 else y
+
+
+@dataclass(frozen=True, slots=True)
+class Lambda:
+    """lambda(e) and its slope for one axis, with k1, k2 computed once."""
+
+    beta: float
+    p: float  # m / n
+    es: float
+    k1: float
+    k2: float
+
+    @classmethod
+    def make(cls, beta: float, m: int, n: int, es: float, form: str) -> Lambda:
+        """form 'paper': k1, k2 as printed; 'scaled': k1, k2 times beta (PAPER-NOTES 1)."""
+        p = m / n
+        k1 = (2.0 - p) * es ** (p - 1.0)
+        k2 = (p - 1.0) * es ** (p - 2.0)
+        if form == "scaled":
+            k1, k2 = beta * k1, beta * k2
+        elif form != "paper":
+            raise ValueError(f"lambda form {form!r}: allowed 'paper' or 'scaled'")
+        return cls(beta, p, es, k1, k2)
+
+    def value(self, e: float) -> float:
+        """lambda(e)."""
+        a = abs(e)
+        if a >= self.es:
+            return self.beta * math.copysign(a**self.p, e)
+        return self.k1 * e + self.k2 * e * a
+
+    def slope(self, e: float) -> float:
+        """d lambda / d e, bounded everywhere (nonsingular): lambda'(e) e' is the paper's lambda-dot."""
+        a = abs(e)
+        if a >= self.es:
+            return self.beta * self.p * a ** (self.p - 1.0)
+        return self.k1 + 2.0 * self.k2 * a
+
+
+def surface(e: float, de: float, alpha: float, lam: Lambda) -> float:
+    """s = e' + alpha e + lambda(e) (paper, s_{1,i} / s_{2,i})."""
+    return de + alpha * e + lam.value(e)
+
+
+def reaching_law(
+    e: float, de: float, s: float, alpha: float, gamma: float, xi: float, mu: float, lam: Lambda
+) -> float:
+    """The part of u_{1,i} that shapes s: -gamma s - xi sig(s)^mu - alpha e' - lambda-dot(e).
+
+    The caller adds the feed-forward (P_d'' - f - d_hat) of the paper's control law.
+    """
+    return -gamma * s - xi * sig(s, mu) - alpha * de - lam.slope(e) * de

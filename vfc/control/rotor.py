@@ -1,0 +1,67 @@
+"""Rotor speed loop: sliding mode control with a sliding-mode disturbance observer (paper, rotor loop).
+
+e = w - w_d,  s = e + kappa int e,  Gamma = -(k_m w^2 + c_v w)/j_r - w_d' + kappa e
+observer: sigma = s - z,  c = (D + eta) sgn(sigma),  z' = tau_bar + Gamma + c
+law:      tau = j_r (-Gamma - c - eps sgn(s) - k s)
+Anti-windup (option, PAPER-NOTES 9 and `consistent`): the observer is driven by the applied torque
+sat(tau)/j_r instead of tau/j_r, and int e stops while the torque is saturated in the direction e asks.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from vfc.config import Config
+from vfc.control.nftsm import sat_unit
+
+
+@dataclass(frozen=True, slots=True)
+class RotorGains:
+    kappa: float  # 1/s
+    eps: float  # rad/s^2
+    k: float  # 1/s
+    c_gain: float  # D + eta, rad/s^2
+    jr: float  # kg m^2
+    km: float  # N m/(rad/s)^2
+    cv: float  # N m/(rad/s)
+    tau_h: float  # N m
+    tau_b: float  # N m
+    blayer: float  # boundary layer width (0: pure sgn)
+    antiwindup: bool
+
+    @classmethod
+    def from_config(cls, cfg: Config) -> RotorGains:
+        r, v, s = cfg.rotor, cfg.vehicle, cfg.scenario
+        return cls(
+            r.kappa,
+            r.eps,
+            r.k,
+            r.d_bound + r.eta,
+            v.jr,
+            v.km,
+            v.cv,
+            s.tau_h,
+            s.tau_b,
+            cfg.control.boundary_layer,
+            cfg.control.antiwindup,
+        )
+
+
+def rotor_law(
+    w: float, w_d: float, dw_d: float, integ: float, z: float, g: RotorGains, dt: float
+) -> tuple[float, float, float]:
+    """One rotor: returns (commanded torque tau_i N m, new int e, new observer state z)."""
+    e = w - w_d
+    s = e + g.kappa * integ
+    gam = -(g.km * w * w + g.cv * w) / g.jr - dw_d + g.kappa * e
+    c = g.c_gain * sat_unit(s - z, g.blayer)
+    tau = g.jr * (-gam - c - g.eps * sat_unit(s, g.blayer) - g.k * s)
+    if g.antiwindup:
+        applied = g.tau_h if tau > g.tau_h else g.tau_b if tau < g.tau_b else tau
+        z += (applied / g.jr + gam + c) * dt
+        if not ((tau > g.tau_h and e < 0.0) or (tau < g.tau_b and e > 0.0)):
+            integ += e * dt
+    else:
+        z += (tau / g.jr + gam + c) * dt
+        integ += e * dt
+    return tau, integ, z

@@ -1,0 +1,104 @@
+"""Offline simulation of a scenario: the plant and the cascade stepped at the base tick, rows buffered."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+from vfc.config import Config
+from vfc.control.cascade import Cascade, Gains
+from vfc.plant.dynamics import Plant, PlantParams
+from vfc.scenario import Scenario
+
+COLUMNS = (
+    "t",
+    "x",
+    "y",
+    "z",
+    "x_d",
+    "y_d",
+    "z_d",
+    "roll",
+    "pitch",
+    "yaw",
+    "yaw_d",
+    "w1",
+    "w2",
+    "w3",
+    "w4",
+    "tau_cmd1",
+    "tau_cmd2",
+    "tau_cmd3",
+    "tau_cmd4",
+    "tau1",
+    "tau2",
+    "tau3",
+    "tau4",
+)
+
+
+@dataclass(frozen=True, slots=True)
+class SimResult:
+    """One row per base tick (ENU world, SI): the state at t and the torques commanded/applied from t."""
+
+    columns: tuple[str, ...]
+    rows: list[tuple[float, ...]]
+    nonfinite_ticks: int  # ticks whose command was not finite and was replaced by the last good one
+
+    def column(self, name: str) -> list[float]:
+        i = self.columns.index(name)
+        return [r[i] for r in self.rows]
+
+    def write_csv(self, path: Path) -> None:
+        """Write all rows at once (repr keeps every float exact and is the fastest formatter)."""
+        lines = [",".join(self.columns)]
+        lines.extend([",".join(map(repr, r)) for r in self.rows])
+        path.write_text("\n".join(lines) + "\n")
+
+
+def simulate(cfg: Config, duration: float | None = None) -> SimResult:
+    """Fly cfg's scenario for `duration` seconds (default: the config's) from t = 0."""
+    dt = cfg.sim.dt
+    duration = cfg.sim.duration if duration is None else duration
+    steps = round(duration / dt)
+    scn = Scenario.from_config(cfg)
+    plant = Plant(PlantParams.from_config(cfg), scn.initial)
+    ctrl = Cascade(Gains.from_config(cfg), plant.x)
+    sp = scn.setpoint
+    xd, yd, zd = sp.pos_enu_m
+    yaw_d = sp.yaw_rad
+    calm, pulse = scn.calm, scn.pulse
+    t_on, t_off = scn.pulse_start_s, scn.pulse_end_s
+    plant.set_disturbance(calm)
+    active = False
+    rows: list[tuple[float, ...]] = []
+    append = rows.append
+    last_good = (0.0, 0.0, 0.0, 0.0)
+    bad = 0
+    isfinite = math.isfinite
+    for k in range(steps + 1):
+        t = k * dt
+        on = t_on <= t < t_off
+        if on is not active:
+            plant.set_disturbance(pulse if on else calm)
+            active = on
+        x = plant.x
+        tau = ctrl.update(x, sp, dt)
+        if not (isfinite(tau[0]) and isfinite(tau[1]) and isfinite(tau[2]) and isfinite(tau[3])):
+            tau, bad = last_good, bad + 1  # NaN never reaches the plant
+        else:
+            last_good = tau
+        if k < steps:
+            plant.step(tau, dt)
+            ta = plant.tau_applied
+        else:
+            ta = _sat4(tau, plant.params.tau_b, plant.params.tau_h)
+        append(
+            (t, x[0], x[1], x[2], xd, yd, zd, x[6], x[7], x[8], yaw_d, x[12], x[13], x[14], x[15], *tau, *ta)
+        )
+    return SimResult(COLUMNS, rows, bad)
+
+
+def _sat4(tau: tuple[float, ...], lo: float, hi: float) -> tuple[float, ...]:
+    return tuple(min(max(v, lo), hi) for v in tau)
