@@ -30,6 +30,9 @@ def _sim(args: argparse.Namespace) -> int:
     metrics = flight_metrics(cols, s.pulse_time, s.tau_h, s.tau_b)
     metrics["config"] = cfg.source
     metrics["nonfinite_ticks"] = result.nonfinite_ticks
+    metrics["lost_at_s"] = result.lost_at_s
+    if result.lost_at_s is not None:
+        metrics["pass"] = False
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     sim_s = result.rows[-1][0] if result.rows else 0.0
     print(

@@ -45,6 +45,7 @@ class SimResult:
     columns: tuple[str, ...]
     rows: list[tuple[float, ...]]
     nonfinite_ticks: int  # ticks whose command was not finite and was replaced by the last good one
+    lost_at_s: float | None  # when the plant diverged (state frozen from then on), None if never
 
     def column(self, name: str) -> list[float]:
         i = self.columns.index(name)
@@ -97,7 +98,7 @@ def simulate(cfg: Config, duration: float | None = None) -> SimResult:
         append(
             (t, x[0], x[1], x[2], xd, yd, zd, x[6], x[7], x[8], yaw_d, x[12], x[13], x[14], x[15], *tau, *ta)
         )
-    return SimResult(COLUMNS, rows, bad)
+    return SimResult(COLUMNS, rows, bad, plant.lost_at)
 
 
 def _sat4(tau: tuple[float, ...], lo: float, hi: float) -> tuple[float, ...]:

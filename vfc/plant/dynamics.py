@@ -15,6 +15,7 @@ from vfc.plant.state import NO_DISTURBANCE, STATE_SIZE, Disturbance, State
 _sin = math.sin
 _cos = math.cos
 _sqrt = math.sqrt
+_RUNAWAY = 1e9  # a state whose entries sum past this has diverged (non-finite included)
 
 
 @dataclass(frozen=True, slots=True)
@@ -141,6 +142,8 @@ class Plant:
         self.x: tuple[float, ...] = tuple(state.to_vector())
         self.tau_applied: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
         self.on_ground = False
+        self.t = 0.0  # simulated time of the state, s
+        self.lost_at: float | None = None  # time the integration diverged (vehicle lost), s
         self._u = [0.0] * 17
         self.set_disturbance(NO_DISTURBANCE)
 
@@ -173,15 +176,23 @@ class Plant:
         self.tau_applied = (t1, t2, t3, t4)
         f = self._f
         x = self.x
+        if self.lost_at is not None:
+            return
         h2 = 0.5 * dt
-        k1 = f(x, u)
-        k2 = f(tuple([a + h2 * b for a, b in zip(x, k1, strict=False)]), u)
-        k3 = f(tuple([a + h2 * b for a, b in zip(x, k2, strict=False)]), u)
-        k4 = f(tuple([a + dt * b for a, b in zip(x, k3, strict=False)]), u)
-        h6 = dt / 6.0
-        n = [
-            a + h6 * (b1 + 2.0 * (b2 + b3) + b4) for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4, strict=False)
-        ]
+        try:
+            k1 = f(x, u)
+            k2 = f(tuple([a + h2 * b for a, b in zip(x, k1)]), u)
+            k3 = f(tuple([a + h2 * b for a, b in zip(x, k2)]), u)
+            k4 = f(tuple([a + dt * b for a, b in zip(x, k3)]), u)
+            h6 = dt / 6.0
+            n = [a + h6 * (b1 + 2.0 * (b2 + b3) + b4) for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]
+            total = sum(n)
+        except (ValueError, OverflowError, ZeroDivisionError):
+            total = math.inf
+        if not (-_RUNAWAY < total < _RUNAWAY):  # diverged: freeze the last finite state, report it
+            self.lost_at = self.t
+            return
+        self.t += dt
         # Rotors are driven one way only (ESC), so a speed never reverses through zero.
         for i in range(12, STATE_SIZE):
             if n[i] < 0.0:
