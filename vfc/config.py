@@ -25,6 +25,7 @@ _PREFIX = {
     "rotor": "ROT",
     "control": "CTL",
     "sim": "SIM",
+    "flight": "FLT",
 }
 
 
@@ -213,6 +214,69 @@ class SimConfig:
 
 
 @dataclass(frozen=True, slots=True)
+class FlightConfig:
+    """The live vehicle (`vfc run`): flight modes, failsafes, geofence and home, with PX4 parameter names."""
+
+    takeoff_alt: float = _p(2.5, 0.2, 100.0, "m", "take-off height above home", param="MIS_TAKEOFF_ALT")
+    offboard_loss_t: float = _p(
+        1.0, 0.05, 60.0, "s", "offboard setpoint loss timeout before the failsafe", param="COM_OF_LOSS_T"
+    )
+    offboard_loss_act: str = _p(
+        "hold",
+        None,
+        None,
+        "",
+        "action on offboard setpoint loss",
+        choices=("hold", "land"),
+        param="COM_OBL_RC_ACT",
+    )
+    link_loss_act: str = _p(
+        "off",
+        None,
+        None,
+        "",
+        "action on ground station heartbeat loss (armed, in the air)",
+        choices=("off", "hold", "rtl", "land"),
+        param="NAV_DLL_ACT",
+    )
+    link_loss_t: float = _p(
+        10.0, 1.0, 300.0, "s", "ground station heartbeat loss timeout", param="COM_DL_LOSS_T"
+    )
+    disarm_land: float = _p(
+        2.0, 0.0, 60.0, "s", "auto-disarm this long after landing (0: off)", param="COM_DISARM_LAND"
+    )
+    disarm_preflight: float = _p(
+        10.0,
+        0.0,
+        600.0,
+        "s",
+        "auto-disarm when armed on the ground without taking off (0: off)",
+        param="COM_DISARM_PRFLT",
+    )
+    fence_radius: float = _p(
+        100.0, 0.0, 1e4, "m", "geofence: max horizontal distance from home (0: off)", param="GF_MAX_HOR_DIST"
+    )
+    fence_alt: float = _p(
+        50.0, 0.0, 1e4, "m", "geofence: max height above home (0: off)", param="GF_MAX_VER_DIST"
+    )
+    cruise_speed: float = _p(
+        1.5, 0.1, 20.0, "m/s", "horizontal speed of missions, RTL, reposition", param="MPC_XY_CRUISE"
+    )
+    climb_speed: float = _p(
+        1.0, 0.1, 10.0, "m/s", "climb speed (take-off, missions)", param="MPC_Z_VEL_MAX_UP"
+    )
+    descent_speed: float = _p(1.0, 0.1, 10.0, "m/s", "descent speed in the air", param="MPC_Z_VEL_MAX_DN")
+    land_speed: float = _p(0.6, 0.1, 5.0, "m/s", "descent speed of the final landing", param="MPC_LAND_SPEED")
+    acceptance_radius: float = _p(
+        0.3, 0.05, 100.0, "m", "waypoint acceptance radius (item param2 overrides)", param="NAV_ACC_RAD"
+    )
+    rtl_alt: float = _p(3.0, 0.5, 500.0, "m", "return-to-launch height above home", param="RTL_RETURN_ALT")
+    home_lat: float = _p(47.397742, -90.0, 90.0, "deg", "home latitude (WGS84)", param="HOME_LAT")
+    home_lon: float = _p(8.545594, -180.0, 180.0, "deg", "home longitude (WGS84)", param="HOME_LON")
+    home_alt: float = _p(488.0, -500.0, 9000.0, "m", "home altitude AMSL", param="HOME_ALT")
+
+
+@dataclass(frozen=True, slots=True)
 class Config:
     """The whole validated configuration; `source` names the file it came from."""
 
@@ -223,6 +287,7 @@ class Config:
     rotor: RotorConfig = field(default_factory=RotorConfig)
     control: ControlConfig = field(default_factory=ControlConfig)
     sim: SimConfig = field(default_factory=SimConfig)
+    flight: FlightConfig = field(default_factory=FlightConfig)
     source: str = "<defaults>"
 
 
@@ -234,6 +299,7 @@ _SECTION_TYPES = {
     "rotor": RotorConfig,
     "control": ControlConfig,
     "sim": SimConfig,
+    "flight": FlightConfig,
 }
 
 
