@@ -50,8 +50,9 @@ def report_markdown(metrics: dict, config_name: str, plots: list[str]) -> str:
         f"Yaw: settling {_fmt(yaw['settling_time_s'], 's')}, overshoot "
         f"{_fmt(yaw['overshoot_pct'], '%')}, recovery {_fmt(yaw['recovery_time_s'], 's')}.",
         "",
-        "" if metrics.get("lost_at_s") is None else
-        f"**The simulation diverged at t = {metrics['lost_at_s']:.3f} s: vehicle lost, state frozen.**",
+        ""
+        if metrics.get("lost_at_s") is None
+        else f"**The simulation diverged at t = {metrics['lost_at_s']:.3f} s: vehicle lost, state frozen.**",
         f"**Every Table 3 row met: {'yes' if metrics['pass'] else 'no'}.**",
         "",
     ]

@@ -52,9 +52,10 @@ class SimResult:
         return [r[i] for r in self.rows]
 
     def write_csv(self, path: Path) -> None:
-        """Write all rows at once (repr keeps every float exact and is the fastest formatter)."""
+        """Write all rows at once, 10 significant digits (one % format per row: the fastest path)."""
+        fmt = ",".join(["%.10g"] * len(self.columns))
         lines = [",".join(self.columns)]
-        lines.extend([",".join(map(repr, r)) for r in self.rows])
+        lines.extend([fmt % r for r in self.rows])
         path.write_text("\n".join(lines) + "\n")
 
 

@@ -7,6 +7,8 @@ from dataclasses import dataclass
 
 from vfc.config import Config
 
+_sqrt = math.sqrt
+
 
 @dataclass(frozen=True, slots=True)
 class Allocation:
@@ -36,11 +38,11 @@ def allocate(
     r = t1 * a.inv_2lb
     p = t2 * a.inv_2lb
     y = t3 * a.inv_4km
-    rp = (-p, -r, p, r)  # roll/pitch share of each rotor
-    yw = (-y, y, -y, y)  # yaw share
-    q = [c + rp[i] + yw[i] for i in range(4)]
-    if min(q) >= 0.0 and max(q) <= top:
-        return (math.sqrt(q[0]), math.sqrt(q[1]), math.sqrt(q[2]), math.sqrt(q[3]))
+    q1, q2, q3, q4 = c - p - y, c - r + y, c + p - y, c + r + y
+    if 0.0 <= q1 <= top and 0.0 <= q2 <= top and 0.0 <= q3 <= top and 0.0 <= q4 <= top:
+        return (_sqrt(q1), _sqrt(q2), _sqrt(q3), _sqrt(q4))
+    rp: tuple[float, ...] = (-p, -r, p, r)  # roll/pitch share of each rotor
+    yw: tuple[float, ...] = (-y, y, -y, y)  # yaw share
     lo, hi = min(rp), max(rp)
     if hi - lo > top:  # roll/pitch alone do not fit: scale them, no yaw
         k = top / (hi - lo)
@@ -57,4 +59,4 @@ def allocate(
             ky = min(ky, -base / yw[i])
     ky = max(ky, 0.0)
     out = [min(max(c + rp[i] + ky * yw[i], 0.0), top) for i in range(4)]
-    return (math.sqrt(out[0]), math.sqrt(out[1]), math.sqrt(out[2]), math.sqrt(out[3]))
+    return (_sqrt(out[0]), _sqrt(out[1]), _sqrt(out[2]), _sqrt(out[3]))

@@ -28,6 +28,12 @@ class Gains:
     att_wn: float
     att_zeta: float
     rotor_tau: float
+    dt: float  # the base tick these gains were built for, s
+    rotor_k: float  # 1 - exp(-dt / rotor_tau), the omega_d filter's discrete gain at dt
+
+    def filter_gain(self, dt: float) -> float:
+        """The omega_d filter's discrete gain for this dt (precomputed for the configured tick)."""
+        return self.rotor_k if dt == self.dt else 1.0 - math.exp(-dt / self.rotor_tau)
 
     @classmethod
     def from_config(cls, cfg: Config) -> Gains:
@@ -40,6 +46,8 @@ class Gains:
             c.att_filter_wn,
             c.att_filter_zeta,
             c.rotor_filter_tau,
+            cfg.sim.dt,
+            1.0 - math.exp(-cfg.sim.dt / c.rotor_filter_tau),
         )
 
 
@@ -54,12 +62,12 @@ class Cascade:
         """Zero the estimates and start the filters at the current attitude and rotor speeds."""
         self.d1 = (0.0, 0.0, 0.0)  # d_hat_1, m/s^2
         self.d2 = (0.0, 0.0, 0.0)  # d_hat_2, rad/s^2
-        self.att_x = [x[6], x[7], x[8]]  # filtered Phi_d
-        self.att_v = [0.0, 0.0, 0.0]  # filtered Phi_d'
-        self.att_a = [0.0, 0.0, 0.0]  # filtered Phi_d''
-        self.w_f = [x[12], x[13], x[14], x[15]]  # filtered w_d
-        self.integ = [0.0, 0.0, 0.0, 0.0]
-        self.z = [0.0, 0.0, 0.0, 0.0]
+        self.att_x = (x[6], x[7], x[8])  # filtered Phi_d
+        self.att_v = (0.0, 0.0, 0.0)  # filtered Phi_d'
+        self.att_a = (0.0, 0.0, 0.0)  # filtered Phi_d''
+        self.w_f = (x[12], x[13], x[14], x[15])  # filtered w_d, rad/s
+        self.integ = (0.0, 0.0, 0.0, 0.0)  # int e of each rotor loop, rad
+        self.z = (0.0, 0.0, 0.0, 0.0)  # observer states z_i, rad/s
         self.thrust = 0.0  # T, N
         self.euler_d = (x[6], x[7], x[8])  # unfiltered (phi_d, theta_d, psi_d), rad
         self.torque_d = (0.0, 0.0, 0.0)  # tau_a asked of the allocation, N m
@@ -69,32 +77,43 @@ class Cascade:
     def update(self, x: tuple[float, ...], sp: Setpoint, dt: float) -> tuple[float, float, float, float]:
         """One tick of all three loops; returns the commanded motor torques tau_i (before sat)."""
         g = self.gains
-        pos, vel = (x[0], x[1], x[2]), (x[3], x[4], x[5])
-        euler, rate, rotor = (x[6], x[7], x[8]), (x[9], x[10], x[11]), (x[12], x[13], x[14], x[15])
+        gp = g.pos
         # Position loop (paper: u_1 law, d_hat_1' = r_1 s_1), then u1 -> (T, phi_d, theta_d).
-        u1, s1 = position_law(pos, vel, sp.pos_enu_m, sp.vel_enu_mps, sp.acc_enu_mps2, self.d1, g.pos)
-        thrust, roll_d, pitch_d, limited = invert_thrust(u1, sp.yaw_rad, g.pos)
-        if not (limited and g.pos.antiwindup):
-            self.d1 = adapt(self.d1, s1, g.pos.r, dt)
+        u1, s1 = position_law(x[0:3], x[3:6], sp.pos_enu_m, sp.vel_enu_mps, sp.acc_enu_mps2, self.d1, gp)
+        thrust, roll_d, pitch_d, limited = invert_thrust(u1, sp.yaw_rad, gp)
+        if not (limited and gp.antiwindup):
+            self.d1 = adapt(self.d1, s1, gp.axes, dt)
         # Command filter: Phi_d, Phi_d', Phi_d'' for the attitude feed-forward (PAPER-NOTES 7).
-        target = (roll_d, pitch_d, self.att_x[2] + wrap_pi(sp.yaw_rad - self.att_x[2]))
-        ax, av, aa = self.att_x, self.att_v, self.att_a
-        for i in range(3):
-            ax[i], av[i], aa[i] = second_order(ax[i], av[i], target[i], g.att_wn, g.att_zeta, dt)
-        tau_a, s2 = attitude_law(euler, rate, rotor, ax, av, aa, self.d2, g.att)
-        self.d2 = adapt(self.d2, s2, g.att.r, dt)
+        wn, zeta = g.att_wn, g.att_zeta
+        ax, av = self.att_x, self.att_v
+        yaw_t = ax[2] + wrap_pi(sp.yaw_rad - ax[2])
+        ax0, av0, aa0 = second_order(ax[0], av[0], roll_d, wn, zeta, dt)
+        ax1, av1, aa1 = second_order(ax[1], av[1], pitch_d, wn, zeta, dt)
+        ax2, av2, aa2 = second_order(ax[2], av[2], yaw_t, wn, zeta, dt)
+        self.att_x, self.att_v, self.att_a = (ax0, ax1, ax2), (av0, av1, av2), (aa0, aa1, aa2)
+        rotor = x[12:16]
+        tau_a, s2 = attitude_law(x[6:9], x[9:12], rotor, self.att_x, self.att_v, self.att_a, self.d2, g.att)
+        self.d2 = adapt(self.d2, s2, g.att.axes, dt)
         # Allocation (inverse mixer) and the rotor speed loop with its observer.
         w_d = allocate(thrust, tau_a[0], tau_a[1], tau_a[2], g.alloc)
         wf, integ, z = self.w_f, self.integ, self.z
-        tau = [0.0, 0.0, 0.0, 0.0]
-        for i in range(4):
-            wf[i], dw = first_order(wf[i], w_d[i], g.rotor_tau, dt)
-            tau[i], integ[i], z[i] = rotor_law(rotor[i], wf[i], dw, integ[i], z[i], g.rot, dt)
+        k, tf, rg = g.filter_gain(dt), g.rotor_tau, g.rot
+        w1, w2, w3, w4 = rotor
+        f1, d1 = first_order(wf[0], w_d[0], tf, k)
+        f2, d2 = first_order(wf[1], w_d[1], tf, k)
+        f3, d3 = first_order(wf[2], w_d[2], tf, k)
+        f4, d4 = first_order(wf[3], w_d[3], tf, k)
+        c1, i1, z1 = rotor_law(w1, f1, d1, integ[0], z[0], rg, dt)
+        c2, i2, z2 = rotor_law(w2, f2, d2, integ[1], z[1], rg, dt)
+        c3, i3, z3 = rotor_law(w3, f3, d3, integ[2], z[2], rg, dt)
+        c4, i4, z4 = rotor_law(w4, f4, d4, integ[3], z[3], rg, dt)
+        self.w_f, self.integ, self.z = (f1, f2, f3, f4), (i1, i2, i3, i4), (z1, z2, z3, z4)
+        tau = (c1, c2, c3, c4)
         self.thrust = thrust
         self.euler_d = (roll_d, pitch_d, sp.yaw_rad)
         self.torque_d = tau_a
         self.w_d = w_d
-        self.tau_cmd = (tau[0], tau[1], tau[2], tau[3])
+        self.tau_cmd = tau
         return self.tau_cmd
 
 

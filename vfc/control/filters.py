@@ -19,8 +19,7 @@ def second_order(
     return x + v * dt, v, a
 
 
-def first_order(x: float, target: float, tau: float, dt: float) -> tuple[float, float]:
-    """x' = (target - x) / tau, exact discretisation for a held target: returns (x, x')."""
-    d = (target - x) / tau
-    k = 1.0 - math.exp(-dt / tau)
-    return x + (target - x) * k, d
+def first_order(x: float, target: float, tau: float, k: float) -> tuple[float, float]:
+    """x' = (target - x) / tau, exact for a held target with k = 1 - exp(-dt / tau): returns (x, x')."""
+    err = target - x
+    return x + err * k, err / tau

@@ -79,3 +79,61 @@ def reaching_law(
     The caller adds the feed-forward (P_d'' - f - d_hat) of the paper's control law.
     """
     return -gamma * s - xi * sig(s, mu) - alpha * de - lam.slope(e) * de
+
+
+@dataclass(frozen=True, slots=True)
+class Axis:
+    """All gains of one NFTSM axis (Table 2 row plus lambda constants, flat for the fused `nftsm`)."""
+
+    alpha: float
+    gamma: float
+    xi: float
+    mu: float
+    r: float  # adaptation gain of d_hat' = r s
+    lam: Lambda
+    beta: float  # = lam.beta, and likewise below (flat copies: one attribute load each)
+    p: float
+    es: float
+    k1: float
+    k2: float
+
+    @classmethod
+    def make(
+        cls,
+        alpha: float,
+        beta: float,
+        gamma: float,
+        xi: float,
+        r: float,
+        m: int,
+        n: int,
+        mu: float,
+        es: float,
+        form: str,
+    ) -> Axis:
+        lam = Lambda.make(beta, m, n, es, form)
+        return cls(alpha, gamma, xi, mu, r, lam, lam.beta, lam.p, lam.es, lam.k1, lam.k2)
+
+
+def nftsm(e: float, de: float, a: Axis) -> tuple[float, float]:
+    """(s, v) for one axis in one pass: s = surface(e, de), v = reaching_law(e, de, s) of this module.
+
+    The hot-path form of `surface` + `reaching_law` (same arithmetic, one |e|^p for both lambda and
+    its slope); tests check the two agree.
+    """
+    alpha = a.alpha
+    if e >= 0.0:
+        if e >= a.es:
+            pe = a.beta * e**a.p
+            lv, dl = pe, a.p * pe / e
+        else:
+            lv, dl = (a.k1 + a.k2 * e) * e, a.k1 + 2.0 * a.k2 * e
+    elif -e >= a.es:
+        pe = a.beta * (-e) ** a.p
+        lv, dl = -pe, -a.p * pe / e
+    else:
+        lv, dl = (a.k1 - a.k2 * e) * e, a.k1 - 2.0 * a.k2 * e
+    s = de + alpha * e + lv
+    if s >= 0.0:
+        return s, -a.gamma * s - a.xi * s**a.mu - (alpha + dl) * de
+    return s, -a.gamma * s + a.xi * (-s) ** a.mu - (alpha + dl) * de

@@ -6,7 +6,7 @@ import math
 from dataclasses import dataclass
 
 from vfc.config import Config
-from vfc.control.nftsm import Lambda, reaching_law, surface
+from vfc.control.nftsm import Axis, nftsm
 
 _sqrt = math.sqrt
 
@@ -15,16 +15,12 @@ _sqrt = math.sqrt
 class PositionGains:
     """Gains of Table 2 per axis (x, y, z), the inversion limits, and the model terms f1 needs."""
 
-    alpha: tuple[float, float, float]
-    gamma: tuple[float, float, float]
-    xi: tuple[float, float, float]
-    r: tuple[float, float, float]  # adaptation gains r_{1,i}
-    lam: tuple[Lambda, Lambda, Lambda]
-    mu: float
+    axes: tuple[Axis, Axis, Axis]
     mass: float  # kg
     gravity: float  # m/s^2
     cd_over_m: float  # C_d / m, 1/m
     tilt_max: float  # rad
+    tan_tilt: float  # tan(tilt_max)
     az_min: float  # m/s^2
     acc_max: float  # m/s^2
     antiwindup: bool
@@ -33,22 +29,25 @@ class PositionGains:
     def from_config(cls, cfg: Config) -> PositionGains:
         c, v = cfg.position, cfg.vehicle
         form = cfg.control.lambda_form
-        lam = tuple(Lambda.make(b, c.m, c.n, c.es, form) for b in (c.beta_x, c.beta_y, c.beta_z))
+        axes = tuple(
+            Axis.make(al, be, ga, xi, r, c.m, c.n, c.mu, c.es, form)
+            for al, be, ga, xi, r in (
+                (c.alpha_x, c.beta_x, c.gamma_x, c.xi_x, c.r_x),
+                (c.alpha_y, c.beta_y, c.gamma_y, c.xi_y, c.r_y),
+                (c.alpha_z, c.beta_z, c.gamma_z, c.xi_z, c.r_z),
+            )
+        )
         return cls(
-            (c.alpha_x, c.alpha_y, c.alpha_z),
-            (c.gamma_x, c.gamma_y, c.gamma_z),
-            (c.xi_x, c.xi_y, c.xi_z),
-            (c.r_x, c.r_y, c.r_z),
-            lam,
-            c.mu,
+            axes,
             v.mass,
             v.gravity,
             v.cd / v.mass,
             c.tilt_max,
+            math.tan(c.tilt_max),
             c.az_min,
             c.acc_max,
             cfg.control.antiwindup,
-        )
+        )  # type: ignore[arg-type]
 
 
 def position_law(
@@ -62,28 +61,32 @@ def position_law(
 ) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
     """u_{1,i} = -gamma s - xi s^mu + P_d'' - f_1 - d_hat - alpha e' - lambda-dot  (paper, position law).
 
-    f1 = -g e_z - C_d/m |V| V is the known part of V' (paper, translational dynamics).
+    e_1 = P - P_d; f1 = -g e_z - C_d/m |V| V is the known part of V' (paper, translational dynamics).
     Returns (u1, s1): the desired T/m R e_z in world ENU, m/s^2, and the sliding variables.
     """
-    kd = g.cd_over_m * _sqrt(vel[0] * vel[0] + vel[1] * vel[1] + vel[2] * vel[2])
-    u = [0.0, 0.0, 0.0]
-    s_out = [0.0, 0.0, 0.0]
-    for i in range(3):
-        e = pos[i] - pos_d[i]  # e_1 = P - P_d
-        de = vel[i] - vel_d[i]
-        lam = g.lam[i]
-        s = surface(e, de, g.alpha[i], lam)
-        f1 = -kd * vel[i] - (g.gravity if i == 2 else 0.0)
-        u[i] = reaching_law(e, de, s, g.alpha[i], g.gamma[i], g.xi[i], g.mu, lam) + acc_d[i] - f1 - d_hat[i]
-        s_out[i] = s
-    return (u[0], u[1], u[2]), (s_out[0], s_out[1], s_out[2])
+    ax, ay, az = g.axes
+    vx, vy, vz = vel
+    kd = g.cd_over_m * _sqrt(vx * vx + vy * vy + vz * vz)
+    sx, wx = nftsm(pos[0] - pos_d[0], vx - vel_d[0], ax)
+    sy, wy = nftsm(pos[1] - pos_d[1], vy - vel_d[1], ay)
+    sz, wz = nftsm(pos[2] - pos_d[2], vz - vel_d[2], az)
+    u1 = (
+        wx + acc_d[0] + kd * vx - d_hat[0],
+        wy + acc_d[1] + kd * vy - d_hat[1],
+        wz + acc_d[2] + kd * vz + g.gravity - d_hat[2],
+    )
+    return u1, (sx, sy, sz)
 
 
 def adapt(
-    d_hat: tuple[float, ...], s: tuple[float, ...], r: tuple[float, ...], dt: float
+    d_hat: tuple[float, ...], s: tuple[float, ...], axes: tuple[Axis, ...], dt: float
 ) -> tuple[float, float, float]:
     """d_hat' = r s (paper, adaptation law), one Euler step."""
-    return (d_hat[0] + r[0] * s[0] * dt, d_hat[1] + r[1] * s[1] * dt, d_hat[2] + r[2] * s[2] * dt)
+    return (
+        d_hat[0] + axes[0].r * s[0] * dt,
+        d_hat[1] + axes[1].r * s[1] * dt,
+        d_hat[2] + axes[2].r * s[2] * dt,
+    )
 
 
 def invert_thrust(
@@ -99,7 +102,7 @@ def invert_thrust(
     if uz < g.az_min:
         uz, limited = g.az_min, True
     h = _sqrt(ux * ux + uy * uy)
-    hmax = uz * math.tan(g.tilt_max)
+    hmax = uz * g.tan_tilt
     if h > hmax:
         k = hmax / h
         ux, uy, h, limited = ux * k, uy * k, hmax, True
@@ -108,6 +111,7 @@ def invert_thrust(
         k = g.acc_max / norm
         ux, uy, uz, norm, limited = ux * k, uy * k, uz * k, g.acc_max, True
     sps, cps = math.sin(yaw_d), math.cos(yaw_d)
-    roll_d = math.asin(max(-1.0, min(1.0, (ux * sps - uy * cps) / norm)))
+    sr = (ux * sps - uy * cps) / norm
+    roll_d = math.asin(1.0 if sr > 1.0 else -1.0 if sr < -1.0 else sr)
     pitch_d = math.atan2(ux * cps + uy * sps, uz)
     return g.mass * norm, roll_d, pitch_d, limited

@@ -52,16 +52,25 @@ def rotor_law(
 ) -> tuple[float, float, float]:
     """One rotor: returns (commanded torque tau_i N m, new int e, new observer state z)."""
     e = w - w_d
-    s = e + g.kappa * integ
-    gam = -(g.km * w * w + g.cv * w) / g.jr - dw_d + g.kappa * e
-    c = g.c_gain * sat_unit(s - z, g.blayer)
-    tau = g.jr * (-gam - c - g.eps * sat_unit(s, g.blayer) - g.k * s)
+    kappa, jr, blayer = g.kappa, g.jr, g.blayer
+    s = e + kappa * integ
+    gam = -(g.km * w + g.cv) * w / jr - dw_d + kappa * e
+    c = g.c_gain * sat_unit(s - z, blayer)
+    tau = jr * (-gam - c - g.eps * sat_unit(s, blayer) - g.k * s)
     if g.antiwindup:
-        applied = g.tau_h if tau > g.tau_h else g.tau_b if tau < g.tau_b else tau
-        z += (applied / g.jr + gam + c) * dt
-        if not ((tau > g.tau_h and e < 0.0) or (tau < g.tau_b and e > 0.0)):
+        hi, lo = g.tau_h, g.tau_b
+        if tau > hi:
+            z += (hi / jr + gam + c) * dt
+            if e >= 0.0:
+                integ += e * dt
+        elif tau < lo:
+            z += (lo / jr + gam + c) * dt
+            if e <= 0.0:
+                integ += e * dt
+        else:
+            z += (tau / jr + gam + c) * dt
             integ += e * dt
     else:
-        z += (tau / g.jr + gam + c) * dt
+        z += (tau / jr + gam + c) * dt
         integ += e * dt
     return tau, integ, z
