@@ -1,4 +1,5 @@
-"""`ground`: ground-station commands. `ground metrics DIR` recomputes Table 3 from a telemetry.csv."""
+"""`ground`: ground-station commands. `ground metrics DIR` recomputes Table 3 from a telemetry.csv;
+`ground sweep --out docs/figures` runs the reproduction study (ground/study.py)."""
 
 from __future__ import annotations
 
@@ -26,6 +27,13 @@ def _metrics(args: argparse.Namespace) -> int:
     return 0
 
 
+def _sweep(args: argparse.Namespace) -> int:
+    from ground import study
+
+    doc = None if args.no_doc else Path(args.doc)
+    return study.main(Path(args.out), args.quick, args.jobs, args.part, doc)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="ground", description="Ground-station tools for vfc.")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -35,6 +43,16 @@ def main(argv: list[str] | None = None) -> int:
     m.add_argument("--tau-h", type=float, default=0.1)
     m.add_argument("--tau-b", type=float, default=0.0)
     m.set_defaults(func=_metrics)
+    sw = sub.add_parser("sweep", help="reproduction study: tau_h x pulse sweep and PAPER-NOTES measurements")
+    sw.add_argument("--out", default="docs/figures", help="folder for CSV, Markdown and PNG (created)")
+    sw.add_argument("--quick", action="store_true", help="small grid, few notes (smoke run; no doc update)")
+    sw.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
+    sw.add_argument("--part", choices=("all", "sweep", "notes"), default="all")
+    sw.add_argument(
+        "--doc", default="docs/paper-reproduction.md", help="document whose study blocks to refresh"
+    )
+    sw.add_argument("--no-doc", action="store_true", help="do not touch the document")
+    sw.set_defaults(func=_sweep)
     args = ap.parse_args(argv)
     return int(args.func(args))
 
