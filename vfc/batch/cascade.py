@@ -1,0 +1,493 @@
+"""The paper's three-loop cascade for N vehicles: vfc.control.cascade.Cascade.update with (N,) arrays.
+
+Every branch of the float laws is a mask here (lambda's two pieces, thrust floor, tilt and |u1| limits,
+anti-windup, allocation desaturation, sgn / boundary layer), and every expression keeps the float
+code's operation order, so each column is bit-for-bit the single-vehicle controller.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from vfc.batch.params import BatchParams, LambdaArrays
+
+_mul = np.multiply
+_add = np.add
+_sub = np.subtract
+_div = np.divide
+_where = np.where
+_PI = math.pi
+_TWO_PI = 2.0 * math.pi
+
+
+def wrap_pi(a: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """Angle wrapped to [-pi, pi): (a + pi) mod 2 pi - pi, as filters.wrap_pi."""
+    out = _add(a, _PI, out=out)
+    np.remainder(out, _TWO_PI, out=out)
+    return _sub(out, _PI, out=out)
+
+
+def sig(x: np.ndarray, p: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """sign(x) |x|^p, the real odd root (nftsm.sig, PAPER-NOTES 2): x^p if x >= 0 else -((-x)^p)."""
+    np.abs(x, out=out)
+    np.power(out, p, out=out)
+    np.negative(out, out=out, where=x < 0.0)
+    return out
+
+
+def sat_unit(x: np.ndarray, width: np.ndarray, out: np.ndarray, mixed: bool) -> np.ndarray:
+    """sgn(x) where width == 0, else the boundary layer sat(x / width) (nftsm.sat_unit, PAPER-NOTES 13)."""
+    out.fill(0.0)
+    np.copyto(out, 1.0, where=x > 0.0)
+    np.copyto(out, -1.0, where=x < 0.0)
+    if mixed:
+        y = _div(x, width)
+        np.copyto(y, 1.0, where=y > 1.0)
+        np.copyto(y, -1.0, where=y < -1.0)
+        np.copyto(out, y, where=width > 0.0)
+    return out
+
+
+class _NFTSM:
+    """Surface and reaching law of one three-axis loop (nftsm.nftsm, the fused surface + reaching law).
+
+    s = e' + alpha e + lambda(e),  lambda(e) = beta sig(e)^(m/n) for |e| >= e_s, (k1 + k2 |e|) e below;
+    v = -gamma s - xi sig(s)^mu - (alpha + lambda'(e)) e'   (paper, s_{1,i}, s_{2,i} and u laws).
+    """
+
+    def __init__(self, lam: LambdaArrays, alpha, gamma, xi, mu, shape) -> None:
+        self.lam, self.alpha, self.neg_gamma, self.xi, self.mu = lam, alpha, -gamma, xi, mu
+        self.a = np.empty(shape)
+        self.big = np.empty(shape, dtype=bool)
+        self.lv = np.empty(shape)
+        self.sl = np.empty(shape)
+        self.t = np.empty(shape)
+        self.s = np.empty(shape)
+        self.reach = np.empty(shape)
+
+    def __call__(self, e: np.ndarray, de: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Returns (s, v) for errors e, e' of shape (3, N)."""
+        lam = self.lam
+        a, big, lv, sl, t = self.a, self.big, self.lv, self.sl, self.t
+        np.abs(e, out=a)
+        np.greater_equal(a, lam.es, out=big)
+        # |e| < e_s: lambda = (k1 + k2 |e|) e, slope k1 + 2 k2 |e|.
+        _mul(lam.k2, a, out=lv)
+        _add(lam.k1, lv, out=lv)
+        _mul(lv, e, out=lv)
+        _mul(lam.k2x2, a, out=sl)
+        _add(lam.k1, sl, out=sl)
+        if big.any():
+            # |e| >= e_s: pe = beta |e|^p, lambda = sign(e) pe, slope p pe / |e|; pow only where needed.
+            if big.all():
+                np.power(a, lam.p, out=t)
+                _mul(lam.beta, t, out=t)
+                _mul(lam.p, t, out=sl)
+                _div(sl, a, out=sl)
+                np.copysign(t, e, out=lv)
+            else:
+                idx = np.flatnonzero(big)
+                ab = a.take(idx)
+                pb = lam.p.take(idx)
+                pe = np.power(ab, pb)
+                _mul(lam.beta.take(idx), pe, out=pe)
+                sl.put(idx, _div(_mul(pb, pe), ab))
+                lv.put(idx, np.copysign(pe, e.take(idx), out=pe))
+        s = self.s
+        _mul(self.alpha, e, out=s)
+        _add(de, s, out=s)
+        _add(s, lv, out=s)
+        # v = -gamma s -+ xi |s|^mu - (alpha + slope) e'
+        r = self.reach
+        _mul(self.neg_gamma, s, out=r)
+        np.abs(s, out=t)
+        np.power(t, self.mu, out=t)
+        _mul(self.xi, t, out=t)
+        np.negative(t, out=t, where=s >= 0.0)
+        _add(r, t, out=r)
+        _add(self.alpha, sl, out=sl)
+        _mul(sl, de, out=sl)
+        _sub(r, sl, out=r)
+        return s, r
+
+
+class BatchCascade:
+    """Controller state of N cascades plus one `update` per base tick (all three loops every tick)."""
+
+    def __init__(
+        self,
+        p: BatchParams,
+        x: np.ndarray,
+        pos_d: np.ndarray,
+        yaw_d: np.ndarray,
+        dt: float,
+    ) -> None:
+        n = p.n
+        self.p = p
+        self.dt = dt
+        self.pos_d = np.asarray(pos_d, dtype=float).reshape(3, n)  # P_d, world ENU, m
+        self.vel_d = np.zeros((3, n))  # P_d', m/s
+        self.acc_d = np.zeros((3, n))  # P_d'', m/s^2
+        self.yaw_d = np.asarray(yaw_d, dtype=float).reshape(n)  # psi_d, rad
+        self.sps = np.sin(self.yaw_d)
+        self.cps = np.cos(self.yaw_d)
+        self._pos = _NFTSM(p.pos_lam, p.pos_alpha, p.pos_gamma, p.pos_xi, p.pos_mu, (3, n))
+        self._att = _NFTSM(p.att_lam, p.att_alpha, p.att_gamma, p.att_xi, p.att_mu, (3, n))
+        self._any_exact = bool(p.exact.any())
+        self._mixed_blayer = bool((p.blayer > 0.0).any())
+        self._any_aw = bool(p.antiwindup.any())
+        self._gz = np.zeros((3, n))
+        self._gz[2] = p.gravity
+        self._s3 = [np.empty((3, n)) for _ in range(4)]
+        self._s4 = [np.empty((4, n)) for _ in range(8)]
+        self._s1 = [np.empty(n) for _ in range(12)]
+        self._b1 = [np.empty(n, dtype=bool) for _ in range(3)]
+        self._b4 = [np.empty((4, n), dtype=bool) for _ in range(3)]
+        self.reset(x)
+
+    def reset(self, x: np.ndarray) -> None:
+        """Zero the estimates and start the filters at the current attitude and rotor speeds."""
+        n = self.p.n
+        self.d1 = np.zeros((3, n))  # d_hat_1, m/s^2
+        self.d2 = np.zeros((3, n))  # d_hat_2, rad/s^2
+        self.att_x = x[6:9].copy()  # filtered Phi_d
+        self.att_v = np.zeros((3, n))  # filtered Phi_d'
+        self.att_a = np.zeros((3, n))  # filtered Phi_d''
+        self.w_f = x[12:16].copy()  # filtered w_d
+        self.integ = np.zeros((4, n))
+        self.z = np.zeros((4, n))
+        self.thrust = np.zeros(n)  # T, N
+        self.torque_d = np.zeros((3, n))  # tau_a asked of the allocation, N m
+        self.w_d = x[12:16].copy()  # rotor speed setpoints, rad/s
+        self.tau_cmd = np.zeros((4, n))  # commanded motor torques, N m
+
+    # Position loop -------------------------------------------------------------------------------------
+    def _position(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """u_{1,i} = -gamma s - xi s^mu + P_d'' - f_1 - d_hat - alpha e' - lambda-dot (paper, position law),
+        f1 = -g e_z - C_d/m |V| V. Returns (u1 (3, N) m/s^2, s1)."""
+        p = self.p
+        e, de, u = self._s3[0], self._s3[1], self._s3[2]
+        t1 = self._s1[0]
+        vel = x[3:6]
+        _sub(x[0:3], self.pos_d, out=e)
+        _sub(vel, self.vel_d, out=de)
+        s, reach = self._pos(e, de)
+        kd = _mul(vel[0], vel[0], out=self._s1[1])
+        _mul(vel[1], vel[1], out=t1)
+        _add(kd, t1, out=kd)
+        _mul(vel[2], vel[2], out=t1)
+        _add(kd, t1, out=kd)
+        np.sqrt(kd, out=kd)
+        _mul(p.cdm, kd, out=kd)
+        # u1 = v + P_d'' + kd V (+ g on z) - d_hat
+        f1 = self._s3[3]
+        _add(reach, self.acc_d, out=u)
+        _mul(kd, vel, out=f1)
+        _add(u, f1, out=u)
+        _add(u[2], p.gravity, out=u[2])
+        _sub(u, self.d1, out=u)
+        return u, s
+
+    def _invert_thrust(self, u1: np.ndarray):
+        """u1 = T/m R(phi, theta, psi_d) e_z solved for (T, phi_d, theta_d) (position.invert_thrust,
+        PAPER-NOTES 5), with the az floor, tilt limit and |u1| limit as masks."""
+        p = self.p
+        s1 = self._s1
+        ux, uy, uz = s1[2], s1[3], s1[4]
+        np.copyto(ux, u1[0])
+        np.copyto(uy, u1[1])
+        np.copyto(uz, u1[2])
+        limited, cond = self._b1[0], self._b1[1]
+        np.less(uz, p.az_min, out=limited)
+        np.copyto(uz, p.az_min, where=limited)
+        h, hmax, k, norm, t = s1[5], s1[6], s1[7], s1[8], s1[9]
+        _mul(ux, ux, out=h)
+        _mul(uy, uy, out=t)
+        _add(h, t, out=h)
+        np.sqrt(h, out=h)
+        _mul(uz, p.tan_tilt, out=hmax)
+        np.greater(h, hmax, out=cond)
+        if cond.any():
+            _div(hmax, h, out=k)
+            np.multiply(ux, k, out=ux, where=cond)
+            np.multiply(uy, k, out=uy, where=cond)
+            np.copyto(h, hmax, where=cond)
+            np.logical_or(limited, cond, out=limited)
+        _mul(h, h, out=norm)
+        _mul(uz, uz, out=t)
+        _add(norm, t, out=norm)
+        np.sqrt(norm, out=norm)
+        np.greater(norm, p.acc_max, out=cond)
+        if cond.any():
+            _div(p.acc_max, norm, out=k)
+            np.multiply(ux, k, out=ux, where=cond)
+            np.multiply(uy, k, out=uy, where=cond)
+            np.multiply(uz, k, out=uz, where=cond)
+            np.copyto(norm, p.acc_max, where=cond)
+            np.logical_or(limited, cond, out=limited)
+        # roll_d = asin(max(-1, min(1, (ux s_psi - uy c_psi) / norm))), pitch_d = atan2(.., uz).
+        roll = s1[10]
+        _mul(ux, self.sps, out=roll)
+        _mul(uy, self.cps, out=t)
+        _sub(roll, t, out=roll)
+        _div(roll, norm, out=roll)
+        np.copyto(roll, 1.0, where=roll > 1.0)
+        np.copyto(roll, -1.0, where=roll < -1.0)
+        np.arcsin(roll, out=roll)
+        pitch = s1[11]
+        _mul(ux, self.cps, out=pitch)
+        _mul(uy, self.sps, out=t)
+        _add(pitch, t, out=pitch)
+        np.arctan2(pitch, uz, out=pitch)
+        _mul(p.mass, norm, out=self.thrust)
+        return roll, pitch, limited
+
+    # Attitude loop -------------------------------------------------------------------------------------
+    def _attitude(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """u2 = J (v - f2), v = -gamma s - xi s^mu + Phi_d'' - d_hat - alpha e' - lambda-dot (attitude.
+        attitude_law); body form Omega' = v, Euler form Omega' = W^-1 (v - W' Omega). Returns (tau_a, s2)."""
+        p = self.p
+        euler, rate, rotor = x[6:9], x[9:12], x[12:16]
+        e, de, v = self._s3[0], self._s3[1], self._s3[2]
+        _sub(euler, self.att_x, out=e)
+        wrap_pi(e[2], out=e[2])
+        exact = self._any_exact
+        if exact:
+            ph, th = euler[0], euler[1]
+            pr, qr, rr = rate[0], rate[1], rate[2]
+            sph, cph, sth, cth = np.sin(ph), np.cos(ph), np.sin(th), np.cos(th)
+            icth = 1.0 / cth
+            tth = sth * icth
+            a = qr * sph + rr * cph
+            dphi = self._s3[3]
+            dphi[0] = pr + a * tth
+            dphi[1] = qr * cph - rr * sph
+            dphi[2] = a * icth
+            np.copyto(dphi, rate, where=~p.exact)
+            _sub(dphi, self.att_v, out=de)
+        else:
+            _sub(rate, self.att_v, out=de)
+        s, reach = self._att(e, de)
+        _sub(self.att_a, self.d2, out=v)
+        _add(reach, v, out=v)
+        if exact:
+            dph, dth = dphi[0], dphi[1]
+            sec2 = icth * icth
+            # b = v - W' Omega, differentiating W(Phi) along Phi'.
+            b0 = v[0] - (qr * (cph * tth * dph + sph * sec2 * dth) + rr * (-sph * tth * dph + cph * sec2 * dth))
+            b1 = v[1] + a * dph
+            b2 = v[2] - (qr * (cph * dph + sph * tth * dth) + rr * (-sph * dph + cph * tth * dth)) * icth
+            # Omega'_des = W^-1 b, W^-1 = [[1, 0, -s_th], [0, c_ph, s_ph c_th], [0, -s_ph, c_ph c_th]].
+            dw = self._s3[1]  # de is no longer needed
+            dw[0] = b0 - sth * b2
+            dw[1] = cph * b1 + sph * cth * b2
+            dw[2] = -sph * b1 + cph * cth * b2
+            np.copyto(dw, v, where=~p.exact)
+        else:
+            dw = v
+        s1 = self._s1
+        wg, t = s1[0], s1[1]
+        _add(rotor[1], rotor[3], out=wg)
+        _sub(wg, rotor[0], out=wg)
+        _sub(wg, rotor[2], out=wg)
+        _mul(p.jr, wg, out=wg)  # sum (-1)^i w_i j_r
+        # tau_a = J Omega'_des - (-Omega x J Omega + wg Omega x e3)
+        pr, qr, rr = rate[0], rate[1], rate[2]
+        tau = self.torque_d
+        c = s1[2]
+        _mul(p.jyz, qr, out=c)
+        _mul(c, rr, out=c)
+        _mul(wg, qr, out=t)
+        _add(c, t, out=c)
+        _mul(p.jx, dw[0], out=tau[0])
+        _sub(tau[0], c, out=tau[0])
+        _mul(p.jzx, pr, out=c)
+        _mul(c, rr, out=c)
+        _mul(wg, pr, out=t)
+        _sub(c, t, out=c)
+        _mul(p.jy, dw[1], out=tau[1])
+        _sub(tau[1], c, out=tau[1])
+        _mul(p.jxy, pr, out=c)
+        _mul(c, qr, out=c)
+        _mul(p.jz, dw[2], out=tau[2])
+        _sub(tau[2], c, out=tau[2])
+        return tau, s
+
+    # Allocation ----------------------------------------------------------------------------------------
+    def _allocate(self, thrust: np.ndarray, tau_a: np.ndarray) -> np.ndarray:
+        """w_i^2 = M^-1 [T, tau]; where any leaves [0, w_max^2], keep roll/pitch first, then move the
+        collective, then scale yaw down (allocation.allocate, PAPER-NOTES 8). Returns w_d (4, N)."""
+        p = self.p
+        s1, s4 = self._s1, self._s4
+        top = p.wsq_max
+        c, r, pp, y = s1[0], s1[1], s1[2], s1[3]
+        _mul(thrust, p.inv_4b, out=c)
+        _mul(tau_a[0], p.inv_2lb, out=r)
+        _mul(tau_a[1], p.inv_2lb, out=pp)
+        _mul(tau_a[2], p.inv_4km, out=y)
+        rp, yw, q = s4[0], s4[1], self.w_d
+        np.negative(pp, out=rp[0])
+        np.negative(r, out=rp[1])
+        np.copyto(rp[2], pp)
+        np.copyto(rp[3], r)
+        np.negative(y, out=yw[0])
+        np.copyto(yw[1], y)
+        np.copyto(yw[2], yw[0])
+        np.copyto(yw[3], y)
+        _add(c, rp, out=q)
+        _add(q, yw, out=q)
+        qmin = np.minimum.reduce(q, axis=0, out=s1[4])
+        qmax = np.maximum.reduce(q, axis=0, out=s1[5])
+        fits = np.greater_equal(qmin, 0.0, out=self._b1[0])
+        np.logical_and(fits, np.less_equal(qmax, top, out=self._b1[1]), out=fits)
+        if not fits.all():
+            # min(rp), max(rp) as Python's min/max: the first extreme in rotor order.
+            lo, hi = s1[4], s1[5]
+            np.copyto(lo, rp[0])
+            np.copyto(hi, rp[0])
+            for i in (1, 2, 3):
+                np.copyto(lo, rp[i], where=rp[i] < lo)
+                np.copyto(hi, rp[i], where=rp[i] > hi)
+            span = _sub(hi, lo, out=s1[6])
+            scale = np.greater(span, top, out=self._b1[1])
+            if scale.any():  # roll/pitch alone do not fit: scale them, no yaw
+                k = _div(top, span, out=s1[7])
+                np.multiply(rp, k, out=rp, where=scale)
+                np.multiply(lo, k, out=lo, where=scale)
+                np.multiply(hi, k, out=hi, where=scale)
+                np.copyto(yw, 0.0, where=scale)
+            # c = min(max(c, -lo), top - hi): the collective moved as little as keeps roll/pitch whole.
+            neg_lo = np.negative(lo, out=s1[6])
+            np.copyto(c, neg_lo, where=neg_lo > c)
+            th = _sub(top, hi, out=s1[7])
+            np.copyto(c, th, where=th < c)
+            ky = s1[8]
+            ky.fill(1.0)
+            base, v = s4[2], s4[3]
+            _add(c, rp, out=base)
+            _add(base, yw, out=v)
+            cand = s4[4]
+            m_hi = np.logical_and(yw > 0.0, v > top, out=self._b4[0])
+            m_lo = np.logical_and(yw < 0.0, v < 0.0, out=self._b4[1])
+            with np.errstate(all="ignore"):
+                _sub(top, base, out=cand)
+                _div(cand, yw, out=cand)
+                np.negative(base, out=v)
+                _div(v, yw, out=v)
+            np.copyto(cand, v, where=m_lo)
+            np.logical_or(m_hi, m_lo, out=m_hi)
+            for i in range(4):  # ky = min(ky, candidate) in rotor order, as the float loop
+                np.copyto(ky, cand[i], where=m_hi[i] & (cand[i] < ky))
+            np.copyto(ky, 0.0, where=0.0 > ky)
+            out = s4[5]
+            _mul(ky, yw, out=out)
+            _add(base, out, out=out)
+            np.copyto(out, 0.0, where=0.0 > out)
+            np.copyto(out, np.broadcast_to(top, out.shape), where=top < out)
+            np.copyto(q, out, where=~fits)
+        np.sqrt(q, out=q)
+        return q
+
+    # Rotor loop ----------------------------------------------------------------------------------------
+    def _rotor(self, w: np.ndarray, w_d: np.ndarray) -> np.ndarray:
+        """Command filter on w_d, then the DOB-SMC rotor law (rotor.rotor_law, paper, rotor loop):
+        e = w - w_d, s = e + kappa int e, Gamma = -(k_m w^2 + c_v w)/j_r - w_d' + kappa e,
+        c = (D + eta) sgn(s - z), tau = j_r (-Gamma - c - eps sgn(s) - k s), z' = tau/j_r + Gamma + c."""
+        p = self.p
+        dt = self.dt
+        s4 = self._s4
+        wf = self.w_f
+        d, e, s, gam, c, t, tau = s4[0], s4[1], s4[2], s4[3], s4[4], s4[5], self.tau_cmd
+        # first_order: d = (target - x) / tau; x += (target - x) (1 - exp(-dt / tau)).
+        _sub(w_d, wf, out=t)
+        _div(t, p.rotor_tau, out=d)
+        _mul(t, p.rotor_k, out=t)
+        _add(wf, t, out=wf)
+        _sub(w, wf, out=e)
+        _mul(p.kappa, self.integ, out=s)
+        _add(e, s, out=s)
+        _mul(p.km, w, out=gam)
+        _add(gam, p.cv, out=gam)
+        np.negative(gam, out=gam)
+        _mul(gam, w, out=gam)
+        _div(gam, p.jr, out=gam)
+        _sub(gam, d, out=gam)
+        _mul(p.kappa, e, out=t)
+        _add(gam, t, out=gam)
+        mixed = self._mixed_blayer
+        _sub(s, self.z, out=t)
+        sat_unit(t, p.blayer, c, mixed)
+        _mul(p.c_gain, c, out=c)
+        np.negative(gam, out=tau)
+        _sub(tau, c, out=tau)
+        sat_unit(s, p.blayer, t, mixed)
+        _mul(p.eps, t, out=t)
+        _sub(tau, t, out=tau)
+        _mul(p.k, s, out=t)
+        _sub(tau, t, out=tau)
+        _mul(p.jr, tau, out=tau)
+        # Observer and integrator (anti-windup: observer on sat(tau), integration stops when saturated
+        # in the direction e asks).
+        drive = s4[6]
+        np.copyto(drive, tau)
+        if self._any_aw:
+            aw = p.antiwindup
+            hi = (tau > p.tau_h) & aw
+            lo = (tau < p.tau_b) & aw & ~hi
+            np.copyto(drive, np.broadcast_to(p.tau_h, drive.shape), where=hi)
+            np.copyto(drive, np.broadcast_to(p.tau_b, drive.shape), where=lo)
+            # integrate unless saturated in the direction e asks: above, only e >= 0; below, only e <= 0
+            integrate = np.where(hi, e >= 0.0, np.where(lo, e <= 0.0, True))
+        _div(drive, p.jr, out=drive)
+        _add(drive, gam, out=drive)
+        _add(drive, c, out=drive)
+        _mul(drive, dt, out=drive)
+        _add(self.z, drive, out=self.z)
+        _mul(e, dt, out=t)
+        if self._any_aw:
+            np.add(self.integ, t, out=self.integ, where=integrate)
+        else:
+            _add(self.integ, t, out=self.integ)
+        return tau
+
+    def update(self, x: np.ndarray) -> np.ndarray:
+        """One tick of all three loops for state x (16, N); returns tau_cmd (4, N) before sat (a view
+        this object reuses: copy it to keep it)."""
+        p = self.p
+        dt = self.dt
+        with np.errstate(all="ignore"):
+            # Position loop (paper: u_1 law, d_hat_1' = r_1 s_1), then u1 -> (T, phi_d, theta_d).
+            u1, s1 = self._position(x)
+            roll_d, pitch_d, limited = self._invert_thrust(u1)
+            t3 = self._s3[3]
+            _mul(p.pos_r, s1, out=t3)
+            _mul(t3, dt, out=t3)
+            if self._any_aw:
+                np.add(self.d1, t3, out=self.d1, where=~(limited & p.antiwindup))
+            else:
+                _add(self.d1, t3, out=self.d1)
+            # Command filter: Phi_d, Phi_d', Phi_d'' (filters.second_order, PAPER-NOTES 7).
+            ax, av, aa = self.att_x, self.att_v, self.att_a
+            target = self._s3[0]
+            np.copyto(target[0], roll_d)
+            np.copyto(target[1], pitch_d)
+            _sub(self.yaw_d, ax[2], out=target[2])
+            wrap_pi(target[2], out=target[2])
+            _add(ax[2], target[2], out=target[2])
+            _sub(target, ax, out=target)
+            _mul(p.wn2, target, out=aa)
+            _mul(p.zwn2, av, out=target)
+            _sub(aa, target, out=aa)
+            _mul(aa, dt, out=target)
+            _add(av, target, out=av)
+            _mul(av, dt, out=target)
+            _add(ax, target, out=ax)
+            tau_a, s2 = self._attitude(x)
+            _mul(p.att_r, s2, out=t3)
+            _mul(t3, dt, out=t3)
+            _add(self.d2, t3, out=self.d2)
+            # Allocation (inverse mixer) and the rotor speed loop with its observer.
+            w_d = self._allocate(self.thrust, tau_a)
+            return self._rotor(x[12:16], w_d)

@@ -1,0 +1,144 @@
+"""Table 3 metrics of N flights, accumulated tick by tick: vfc.metrics.flight_metrics without the history.
+
+A flight of 10^4 ticks times 10^4 vehicles does not fit in memory as telemetry, so the definitions of
+vfc/metrics.py are computed online: the last tick outside the 2 % band before and after the pulse, the
+largest excursion past the setpoint before the pulse, the saturated-tick count and the torque extremes.
+`finish()` turns them into exactly the numbers flight_metrics gives for the same rows (tested).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vfc.metrics import BAND, TABLE3
+
+AXES = ("x", "y", "z", "yaw")
+KEYS = ("settling_time_s", "overshoot_pct", "recovery_time_s")
+
+
+class MetricsAccumulator:
+    """Per-vehicle running state of the Table 3 metrics; feed it every telemetry row with `add`."""
+
+    def __init__(self, target: np.ndarray, pulse_s: np.ndarray, tau_h: np.ndarray, tau_b: np.ndarray):
+        self.target = np.asarray(target, dtype=float)  # (4, N): x_d, y_d, z_d, yaw_d
+        n = self.target.shape[1]
+        self.pulse_s = np.broadcast_to(np.asarray(pulse_s, dtype=float), (n,))
+        self.tau_h = np.broadcast_to(np.asarray(tau_h, dtype=float), (n,))
+        self.tau_b = np.broadcast_to(np.asarray(tau_b, dtype=float), (n,))
+        self.count = 0  # rows seen
+        self.t = []  # not kept: only the first and the last time matter
+        self._t0 = 0.0
+        self._t_last = 0.0
+        self._times: list[float] = []
+        self.step = None
+        self.band = None
+        self.sign = None
+        self.pre_count = np.zeros(n, dtype=np.int64)  # rows before the pulse
+        self.last_out_pre = np.full((4, n), -1, dtype=np.int64)
+        self.last_out_post = np.full((4, n), -1, dtype=np.int64)
+        self.over = np.full((4, n), -np.inf)  # max (y - target) sign before the pulse
+        self.any_pre = np.zeros(n, dtype=bool)
+        self.sat_ticks = np.zeros(n, dtype=np.int64)
+        self.peak_cmd = np.full(n, -np.inf)
+        self.min_cmd = np.full(n, np.inf)
+        self.peak_app = np.full(n, -np.inf)
+        self.min_app = np.full(n, np.inf)
+        self.within = np.ones(n, dtype=bool)
+        self._err = np.empty((4, n))
+        self._out = np.empty((4, n), dtype=bool)
+
+    def add(self, t: float, y: np.ndarray, tau_cmd: np.ndarray, tau_app: np.ndarray) -> None:
+        """One row: time t (s), responses y (4, N) as (x, y, z, yaw), torques (4, N) commanded, applied."""
+        k = self.count
+        if k == 0:
+            self._t0 = t
+            self.y0 = np.array(y, dtype=float)
+            self.step = self.target - self.y0
+            self.band = BAND * np.abs(self.step)
+            self.sign = np.where(self.step > 0, 1.0, -1.0)
+        self._times.append(t)
+        err, out = self._err, self._out
+        np.subtract(y, self.target, out=err)
+        pre = t < self.pulse_s  # row index below the first one at or after the pulse
+        np.greater(np.abs(err), self.band, out=out)
+        if pre.any():
+            self.pre_count += pre
+            m = out & pre
+            np.copyto(self.last_out_pre, k, where=m)
+            np.multiply(err, self.sign, out=err)
+            np.copyto(self.over, err, where=pre & (err > self.over))
+        if not pre.all():
+            np.copyto(self.last_out_post, k, where=out & ~pre)
+        sat = np.logical_or(tau_cmd > self.tau_h, tau_cmd < self.tau_b).any(axis=0)
+        self.sat_ticks += sat
+        np.maximum(self.peak_cmd, tau_cmd.max(axis=0), out=self.peak_cmd)
+        np.minimum(self.min_cmd, tau_cmd.min(axis=0), out=self.min_cmd)
+        np.maximum(self.peak_app, tau_app.max(axis=0), out=self.peak_app)
+        np.minimum(self.min_app, tau_app.min(axis=0), out=self.min_app)
+        inside = np.logical_and(tau_app >= self.tau_b, tau_app <= self.tau_h).all(axis=0)
+        np.logical_and(self.within, inside, out=self.within)
+        self.count = k + 1
+
+    def finish(self) -> dict[str, np.ndarray]:
+        """Flat arrays, one per metric: '<axis>.<key>' (NaN where flight_metrics says None), torque
+        entries 'torque.<key>', Table 3 rows 'table3.<row>' (bool) and 'pass' (bool)."""
+        n_rows = self.count
+        if n_rows == 0:
+            raise ValueError("no rows were added")
+        times = np.array(self._times)
+        res: dict[str, np.ndarray] = {}
+        pre = self.pre_count
+        t0 = times[0]
+        step_zero = self.step == 0.0
+        for a, axis in enumerate(AXES):
+            lop = self.last_out_pre[a]
+            settle_ok = (pre > 0) & (lop < pre - 1) & ~step_zero[a]
+            settle = np.where(settle_ok, times[np.clip(lop + 1, 0, n_rows - 1)] - t0, np.nan)
+            # over = max(0, max(...)) / |step| * 100 (an empty pre-pulse part gives 0)
+            ov = np.where(self.over[a] > 0.0, self.over[a], 0.0)
+            with np.errstate(all="ignore"):
+                over = np.where(step_zero[a], np.nan, ov / np.abs(self.step[a]) * 100.0)
+            lpo = self.last_out_post[a]
+            t_pre = times[np.clip(pre, 0, n_rows - 1)]
+            rec = np.where(lpo < 0, 0.0, times[np.clip(lpo + 1, 0, n_rows - 1)] - t_pre)
+            rec_ok = (pre < n_rows) & ~step_zero[a] & (lpo < n_rows - 1)
+            rec = np.where(rec_ok, rec, np.nan)
+            res[f"{axis}.settling_time_s"] = settle
+            res[f"{axis}.overshoot_pct"] = over
+            res[f"{axis}.recovery_time_s"] = rec
+        dt = (times[-1] - times[0]) / (n_rows - 1) if n_rows > 1 else 0.0
+        res["torque.tau_h"] = np.array(self.tau_h, dtype=float)
+        res["torque.tau_b"] = np.array(self.tau_b, dtype=float)
+        res["torque.peak_commanded_nm"] = self.peak_cmd.copy()
+        res["torque.min_commanded_nm"] = self.min_cmd.copy()
+        res["torque.peak_applied_nm"] = self.peak_app.copy()
+        res["torque.min_applied_nm"] = self.min_app.copy()
+        res["torque.saturated_time_s"] = self.sat_ticks * dt
+        res["torque.applied_within_bounds"] = self.within.copy()
+        ok = np.ones(self.within.shape, dtype=bool)
+        for key, limit in TABLE3.items():
+            for axis in ("x", "y", "z"):
+                v = res[f"{axis}.{key}"]
+                row = ~np.isnan(v) & (v < limit)
+                res[f"table3.{key}:{axis}"] = row
+                ok &= row
+        res["table3.torque_bounded"] = self.within.copy()
+        ok &= self.within
+        res["pass"] = ok
+        return res
+
+
+def vehicle_dict(res: dict[str, np.ndarray], i: int) -> dict:
+    """Vehicle i's metrics in the nested shape of flight_metrics (None for NaN), for comparison."""
+
+    def val(v):
+        x = v[i].item()
+        return None if isinstance(x, float) and x != x else x
+
+    out: dict = {}
+    for axis in AXES:
+        out[axis] = {k: val(res[f"{axis}.{k}"]) for k in KEYS}
+    out["torque"] = {k.split(".", 1)[1]: val(v) for k, v in res.items() if k.startswith("torque.")}
+    out["table3"] = {k.split(".", 1)[1]: bool(v[i]) for k, v in res.items() if k.startswith("table3.")}
+    out["pass"] = bool(res["pass"][i])
+    return out

@@ -1,0 +1,226 @@
+"""The paper's quadrotor model for N vehicles at once: vfc.plant.dynamics with every scalar an (N,) array.
+
+Same phases and the same float operations in the same order as `make_derivative` and `Plant.step`
+(saturate motor torque -> RK4 over rigid body and rotors -> rotors never reverse -> ground contact ->
+divergence freezes the vehicle), so each column is bit-for-bit the single-vehicle result. All buffers
+are allocated once; every operation writes into them (`out=`), so a step makes no temporaries of size N
+beyond a few boolean masks.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vfc.batch.params import BatchParams
+from vfc.plant.state import STATE_SIZE
+
+_RUNAWAY = 1e9  # as vfc.plant.dynamics: a state whose entries sum past this has diverged
+
+_mul = np.multiply
+_add = np.add
+_sub = np.subtract
+_div = np.divide
+
+
+class BatchPlant:
+    """State (16, N) in the order of vfc.plant.state; advances every vehicle by one fixed RK4 step."""
+
+    def __init__(self, p: BatchParams, x0: np.ndarray) -> None:
+        n = p.n
+        self.p = p
+        self.x = np.array(x0, dtype=float, order="C").reshape(STATE_SIZE, n)
+        self._n = np.empty_like(self.x)  # next state
+        self.tau_applied = np.zeros((4, n))  # sat(tau_i), N m
+        # Disturbance inputs held between steps (Plant.set_disturbance): D1 = F/m, body torque, d_i, wind.
+        self.acc_dist = np.zeros((3, n))
+        self.torque_dist = np.zeros((3, n))
+        self.rotor_dist = np.zeros((4, n))
+        self.wind = np.zeros((3, n))
+        self.t = 0.0  # simulated time of the (common) state clock, s
+        self.lost = np.zeros(n, dtype=bool)
+        self.lost_at = np.full(n, np.nan)  # s; NaN: never lost
+        self._k = [np.empty_like(self.x) for _ in range(4)]
+        self._xs = np.empty_like(self.x)
+        self._sin = np.empty((3, n))
+        self._cos = np.empty((3, n))
+        self._q = np.empty((4, n))
+        self._u = np.empty((4, n))  # rotor input u_i, rad/s^2
+        self._r = np.empty((3, n))
+        self._rr = np.empty((3, n))
+        self._dir = np.empty((3, n))
+        self._tm = np.empty(n)
+        self._kd = np.empty(n)
+        self._csc = np.empty(n)
+        self._a = np.empty(n)
+        self._icth = np.empty(n)
+        self._wg = np.empty(n)
+        self._t1 = np.empty(n)
+        self._total = np.empty(n)
+        self._bad = np.empty(n, dtype=bool)
+        self._tmp = np.empty(n, dtype=bool)
+
+    def set_disturbance(
+        self,
+        force_enu_n: np.ndarray,
+        torque_body_nm: np.ndarray,
+        rotor_torque_nm: np.ndarray,
+        wind_enu_mps: np.ndarray,
+        where: np.ndarray | None = None,
+    ) -> None:
+        """Hold a disturbance from the next step on (zero-order hold), for the vehicles in `where`:
+        D1 = F / m, body torque / J, rotor torque d_i and wind, as make_kernel binds them."""
+        w = True if where is None else where
+        np.copyto(self.acc_dist, force_enu_n / self.p.mass, where=w)
+        np.copyto(self.torque_dist, torque_body_nm / self.p.j3, where=w)
+        np.copyto(self.rotor_dist, rotor_torque_nm, where=w)
+        np.copyto(self.wind, wind_enu_mps, where=w)
+
+    def _f(self, x: np.ndarray, out: np.ndarray) -> None:
+        """out = x' for stage state x (16, N): make_kernel's derivative, column by column (paper's model)."""
+        p = self.p
+        mul, add, sub = _mul, _add, _sub
+        t1 = self._t1
+        np.copyto(out[0:3], x[3:6])
+        s = np.sin(x[6:9], out=self._sin)
+        c = np.cos(x[6:9], out=self._cos)
+        sph, sth, sps = s[0], s[1], s[2]
+        cph, cth, cps = c[0], c[1], c[2]
+        w = x[12:16]
+        q = mul(w, w, out=self._q)
+        q1, q2, q3, q4 = q[0], q[1], q[2], q[3]
+        # Thrust from the mixing matrix (paper, [T; tau_a] = M w^2): T/m = b/m sum w_i^2.
+        tm = add(q1, q2, out=self._tm)
+        add(tm, q3, out=tm)
+        add(tm, q4, out=tm)
+        mul(p.bm, tm, out=tm)
+        # Translational dynamics V' = -g e_z - C_d/m |V| V + T/m R e_z + D1, drag on air-relative V.
+        r = sub(x[3:6], self.wind, out=self._r)
+        rr = mul(r, r, out=self._rr)
+        kd = add(rr[0], rr[1], out=self._kd)
+        add(kd, rr[2], out=kd)
+        np.sqrt(kd, out=kd)
+        mul(p.cdm, kd, out=kd)
+        csc = mul(cph, sth, out=self._csc)
+        d = self._dir
+        mul(csc, cps, out=d[0])
+        mul(sph, sps, out=t1)
+        add(d[0], t1, out=d[0])
+        mul(csc, sps, out=d[1])
+        mul(sph, cps, out=t1)
+        sub(d[1], t1, out=d[1])
+        mul(cph, cth, out=d[2])
+        acc = out[3:6]
+        mul(tm, d, out=acc)
+        sub(acc[2], p.gravity, out=acc[2])
+        mul(kd, r, out=rr)
+        sub(acc, rr, out=acc)
+        add(acc, self.acc_dist, out=acc)
+        # Exact ZYX Euler kinematics Phi' = W(Phi) Omega (PAPER-NOTES 6).
+        pr, qr, rr_ = x[9], x[10], x[11]
+        a = mul(qr, sph, out=self._a)
+        mul(rr_, cph, out=t1)
+        add(a, t1, out=a)
+        icth = _div(1.0, cth, out=self._icth)
+        mul(a, sth, out=t1)
+        mul(t1, icth, out=t1)
+        add(pr, t1, out=out[6])
+        mul(qr, cph, out=out[7])
+        mul(rr_, sph, out=t1)
+        sub(out[7], t1, out=out[7])
+        mul(a, icth, out=out[8])
+        # Rotational dynamics J Omega' = -Omega x J Omega + sum((-1)^i w_i j_r) Omega x e3 + tau_a,
+        # every term divided by J; tau_a from the mixer: l b (w4^2 - w2^2), l b (w3^2 - w1^2), k_m (...).
+        wg = add(w[1], w[3], out=self._wg)
+        sub(wg, w[0], out=wg)
+        sub(wg, w[2], out=wg)
+        o = out[9]
+        mul(p.k_jyz, rr_, out=o)
+        mul(p.k_gx, wg, out=t1)
+        add(o, t1, out=o)
+        mul(o, qr, out=o)
+        sub(q4, q2, out=t1)
+        mul(p.k_lx, t1, out=t1)
+        add(o, t1, out=o)
+        add(o, self.torque_dist[0], out=o)
+        o = out[10]
+        mul(p.k_jzx, rr_, out=o)
+        mul(p.k_gy, wg, out=t1)
+        sub(o, t1, out=o)
+        mul(o, pr, out=o)
+        sub(q3, q1, out=t1)
+        mul(p.k_ly, t1, out=t1)
+        add(o, t1, out=o)
+        add(o, self.torque_dist[1], out=o)
+        o = out[11]
+        mul(p.k_jxy, pr, out=o)
+        mul(o, qr, out=o)
+        add(q2, q4, out=t1)
+        sub(t1, q1, out=t1)
+        sub(t1, q3, out=t1)
+        mul(p.k_kz, t1, out=t1)
+        add(o, t1, out=o)
+        add(o, self.torque_dist[2], out=o)
+        # Rotor dynamics j_r w_i' = sat(tau_i) - k_m w_i^2 - c_v w_i + d_i, divided by j_r:
+        # w_i' = u_i - w_i (k_m/j_r w_i + c_v/j_r), u_i = (sat(tau_i) + d_i) / j_r held over the step.
+        o = out[12:16]
+        mul(p.k_kmj, w, out=o)
+        add(o, p.k_cvj, out=o)
+        mul(w, o, out=o)
+        sub(self._u, o, out=o)
+
+    def step(self, tau_cmd: np.ndarray, dt: float) -> None:
+        """Advance dt seconds with the commanded motor torques (4, N) held, saturated by sat(.)."""
+        p = self.p
+        ta = self.tau_applied
+        # sat(tau_i): hi if tau > hi else lo if tau < lo else tau (a lost vehicle keeps its last one).
+        live = ~self.lost
+        np.copyto(ta, tau_cmd, where=live)
+        np.copyto(ta, np.broadcast_to(p.tau_b, ta.shape), where=(tau_cmd < p.tau_b) & live)
+        np.copyto(ta, np.broadcast_to(p.tau_h, ta.shape), where=(tau_cmd > p.tau_h) & live)
+        _add(ta, self.rotor_dist, out=self._u)
+        _mul(self._u, p.inv_jr, out=self._u)
+        x, xs, n = self.x, self._xs, self._n
+        k1, k2, k3, k4 = self._k
+        h2 = 0.5 * dt
+        f = self._f
+        with np.errstate(all="ignore"):
+            f(x, k1)
+            _mul(k1, h2, out=xs)
+            _add(x, xs, out=xs)
+            f(xs, k2)
+            _mul(k2, h2, out=xs)
+            _add(x, xs, out=xs)
+            f(xs, k3)
+            _mul(k3, dt, out=xs)
+            _add(x, xs, out=xs)
+            f(xs, k4)
+            h6 = dt / 6.0
+            _add(k2, k3, out=k2)
+            _mul(k2, 2.0, out=k2)
+            _add(k1, k2, out=k1)
+            _add(k1, k4, out=k1)
+            _mul(k1, h6, out=k1)
+            _add(x, k1, out=n)
+            total = np.add.reduce(n, axis=0, out=self._total)
+        # Diverged (or non-finite): freeze the last finite state and report the time, per vehicle.
+        bad = self._bad
+        np.greater(total, -_RUNAWAY, out=bad)
+        np.less(total, _RUNAWAY, out=self._tmp)
+        np.logical_and(bad, self._tmp, out=bad)
+        np.logical_not(bad, out=bad)
+        np.logical_and(bad, np.logical_not(self.lost, out=self._tmp), out=self._tmp)  # newly lost
+        if self._tmp.any():
+            self.lost_at[self._tmp] = self.t
+        np.logical_or(self.lost, bad, out=self.lost)
+        self.t += dt
+        # Rotors are driven one way only (ESC), so a speed never reverses through zero.
+        w = n[12:16]
+        np.copyto(w, 0.0, where=w < 0.0)
+        # Ground contact at z = 0: the ground pushes back, holds the vehicle level and still.
+        contact = np.logical_and(p.ground, n[2] <= 0.0, out=bad)
+        if contact.any():
+            np.copyto(n[2:8], 0.0, where=contact)
+            np.copyto(n[9:12], 0.0, where=contact)
+        if self.lost.any():
+            np.copyto(n, x, where=self.lost)
+        self.x, self._n = n, x

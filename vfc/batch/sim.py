@@ -1,0 +1,152 @@
+"""N offline flights at once: vfc.sim.simulate for a batch of configs, metrics accumulated on the way.
+
+The loop is the single-vehicle one, tick for tick: the pulse switches the held disturbance, the cascade
+runs on the state at t, a non-finite command is replaced by the vehicle's last good one, the plant steps
+(not after the last row), and the row (state at t, torques commanded and applied from t) goes to the
+metrics accumulator and, when asked, to a recorded history.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from vfc.batch.cascade import BatchCascade
+from vfc.batch.metrics import MetricsAccumulator
+from vfc.batch.params import BatchParams, _col, _rows
+from vfc.config import Config
+from vfc.plant.state import STATE_SIZE
+from vfc.sim import COLUMNS
+
+# Telemetry columns of vfc.sim that come straight from the state vector.
+_STATE_COLS = {"x": 0, "y": 1, "z": 2, "roll": 6, "pitch": 7, "yaw": 8, "w1": 12, "w2": 13, "w3": 14, "w4": 15}
+
+
+@dataclass(frozen=True, slots=True)
+class BatchResult:
+    """Per-vehicle metrics (arrays of shape (N,)), loss times, and the optional recorded telemetry."""
+
+    metrics: dict[str, np.ndarray]
+    lost_at_s: np.ndarray  # s, NaN: never lost
+    nonfinite_ticks: np.ndarray  # int, per vehicle
+    history: np.ndarray | None  # (steps + 1, len(COLUMNS), N) when recorded
+
+    def columns(self, i: int) -> dict[str, list[float]]:
+        """Vehicle i's telemetry as vfc.sim columns (needs record=True)."""
+        if self.history is None:
+            raise ValueError("the batch was not recorded (record=True)")
+        return {name: self.history[:, j, i].tolist() for j, name in enumerate(COLUMNS)}
+
+
+def make_controller(p: BatchParams, cfgs: Sequence[Config], x0: np.ndarray, pos_d, yaw_d, dt: float):
+    """The batch controller the configs select (all vehicles of a batch fly the same kind)."""
+    kinds = {getattr(c.control, "controller", "nftsm") for c in cfgs}
+    if len(kinds) != 1:
+        raise ValueError(f"every vehicle of a batch must fly the same controller; got {sorted(kinds)}")
+    kind = kinds.pop()
+    if kind == "pid":
+        from vfc.batch.pid import BatchPID
+
+        return BatchPID(p, cfgs, x0, pos_d, yaw_d, dt)
+    return BatchCascade(p, x0, pos_d, yaw_d, dt)
+
+
+def initial_state(p: BatchParams, cfgs: Sequence[Config]) -> np.ndarray:
+    """Scenario.from_config's initial state, (16, N): at rest, level, yaw0, rotors at hover speed."""
+    x = np.zeros((STATE_SIZE, p.n))
+    x[0:3] = _rows(cfgs, "scenario", ("x0", "y0", "z0"))
+    x[8] = _col(cfgs, "scenario", "yaw0")
+    x[12:16] = np.sqrt(p.mass * p.gravity / (4.0 * p.b))  # PlantParams.hover_speed
+    return x
+
+
+def simulate_batch(
+    cfgs: Sequence[Config],
+    duration: float | None = None,
+    *,
+    record: bool = False,
+    progress: Callable[[int, int], None] | None = None,
+) -> BatchResult:
+    """Fly every config's scenario for `duration` seconds (default: the configs' common one)."""
+    from vfc.batch.plant import BatchPlant
+
+    cfgs = list(cfgs)
+    p = BatchParams.from_configs(cfgs)
+    dt = cfgs[0].sim.dt
+    if duration is None:
+        durs = {c.sim.duration for c in cfgs}
+        if len(durs) != 1:
+            raise ValueError(f"every vehicle of a batch must share SIM_DURATION; got {sorted(durs)}")
+        duration = durs.pop()
+    steps = round(duration / dt)
+    n = p.n
+    x0 = initial_state(p, cfgs)
+    pos_d = _rows(cfgs, "scenario", ("x_d", "y_d", "z_d"))
+    yaw_d = _col(cfgs, "scenario", "yaw_d")
+    plant = BatchPlant(p, x0)
+    ctrl = make_controller(p, cfgs, plant.x, pos_d, yaw_d, dt)
+    # Disturbances: calm (wind only) and the pulse (Scenario.from_config).
+    wind = _rows(cfgs, "scenario", ("wind_x", "wind_y", "wind_z"))
+    zeros3, zeros4 = np.zeros((3, n)), np.zeros((4, n))
+    pulse_f = _rows(cfgs, "scenario", ("pulse_fx", "pulse_fy", "pulse_fz"))
+    pulse_t = _rows(cfgs, "scenario", ("pulse_tx", "pulse_ty", "pulse_tz"))
+    pulse_r = np.broadcast_to(_col(cfgs, "scenario", "pulse_rotor"), (4, n))
+    t_on = _col(cfgs, "scenario", "pulse_time")
+    t_off = t_on + _col(cfgs, "scenario", "pulse_duration")
+    plant.set_disturbance(zeros3, zeros3, zeros4, wind)
+    active = np.zeros(n, dtype=bool)
+    target = np.vstack([pos_d, yaw_d[None, :]])
+    acc = MetricsAccumulator(target, t_on, p.tau_h, p.tau_b)
+    history = np.empty((steps + 1, len(COLUMNS), n)) if record else None
+    last_good = np.zeros((4, n))
+    tau = np.empty((4, n))
+    ta = np.empty((4, n))
+    good = np.empty(n, dtype=bool)
+    bad_count = np.zeros(n, dtype=np.int64)
+    y_rows = np.empty((4, n))
+    rows_idx = np.array([0, 1, 2, 8])
+    every = max(1, (steps + 1) // 100)
+    for k in range(steps + 1):
+        t = k * dt
+        on = (t_on <= t) & (t < t_off)
+        change = on != active
+        if change.any():
+            switch_on = change & on
+            if switch_on.any():
+                plant.set_disturbance(pulse_f, pulse_t, pulse_r, wind, where=switch_on)
+            switch_off = change & ~on
+            if switch_off.any():
+                plant.set_disturbance(zeros3, zeros3, zeros4, wind, where=switch_off)
+            active = on
+        x = plant.x
+        cmd = ctrl.update(x)
+        np.isfinite(cmd).all(axis=0, out=good)
+        if good.all():
+            np.copyto(tau, cmd)
+            np.copyto(last_good, cmd)
+        else:  # NaN never reaches the plant
+            bad_count += ~good
+            np.copyto(tau, np.where(good, cmd, last_good))
+            np.copyto(last_good, tau)
+        if record:
+            h = history[k]
+            h[0] = t
+            for name, i in _STATE_COLS.items():
+                h[COLUMNS.index(name)] = x[i]
+            h[4:7] = pos_d
+            h[10] = yaw_d
+            h[15:19] = tau
+        np.take(x, rows_idx, axis=0, out=y_rows)
+        if k < steps:
+            plant.step(tau, dt)
+            ta = plant.tau_applied
+        else:
+            np.clip(tau, p.tau_b, p.tau_h, out=ta)
+        if record:
+            history[k, 19:23] = ta
+        acc.add(t, y_rows, tau, ta)
+        if progress is not None and (k % every == 0 or k == steps):
+            progress(k, steps)
+    return BatchResult(acc.finish(), plant.lost_at.copy(), bad_count, history)
