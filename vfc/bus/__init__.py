@@ -1,0 +1,2 @@
+"""The Zenoh bus of the vehicle: payload schemas (schema.py), the session and its keys (zenoh_backend.py),
+and the loop tasks that bind it to a Vehicle (link.py). Importing this package does not import zenoh."""
