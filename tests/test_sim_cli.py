@@ -120,7 +120,7 @@ def test_consistent_passes_table3_in_metrics_json(flights):
     m = json.loads((out / "metrics.json").read_text())
     assert m["pass"] is True
     assert all(m["table3"].values())
-    assert m["lost_at_s"] is None and m["nonfinite_ticks"] == 0
+    assert m["diverged_at_s"] is None and m["control_lost_at_s"] is None and m["nonfinite_ticks"] == 0
     assert "NOT met" not in proc.stdout
 
 

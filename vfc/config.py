@@ -203,6 +203,14 @@ class ControlConfig:
     omega_margin: float = _p(
         0.95, 0.1, 1.0, "", "share of the torque-bound speed the mixer may ask", param="CTL_W_MARGIN"
     )
+    feedforward: bool = _p(
+        True, None, None, "", "Phi_d', Phi_d'' and w_d' feed-forward from the command filters (gap 7)",
+        param="CTL_FF",
+    )
+    allocation: str = _p(
+        "priority", None, None, "", "priority: roll/pitch first, then collective, then yaw; "
+        "clip: per-rotor clip of the exact inverse (gap 8)", choices=("priority", "clip"), param="CTL_ALLOC",
+    )
 
 
 @dataclass(frozen=True, slots=True)

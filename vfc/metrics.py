@@ -12,6 +12,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 BAND = 0.02
+LOST_TILT_RAD = 1.5707963267948966  # past 90 degrees of roll or pitch the vehicle has flipped
+LOST_DISTANCE_M = 10.0  # farther than this beyond the start-to-setpoint distance: flown away
 TABLE3 = {"settling_time_s": 2.0, "overshoot_pct": 5.0, "recovery_time_s": 0.5}
 
 
@@ -84,6 +86,26 @@ def flight_metrics(cols: dict[str, Sequence[float]], pulse_s: float, tau_h: floa
             v = out[axis][key]
             rows[f"{key}:{axis}"] = v is not None and v < limit
     rows["torque_bounded"] = within
+    out["control_lost_at_s"] = control_lost_at(cols)
     out["table3"] = rows
-    out["pass"] = all(rows.values())
+    out["pass"] = all(rows.values()) and out["control_lost_at_s"] is None
     return out
+
+
+def control_lost_at(cols: dict[str, Sequence[float]]) -> float | None:
+    """First time the vehicle flipped (|roll| or |pitch| > 90 deg) or flew LOST_DISTANCE_M beyond the
+    start-to-setpoint distance from its setpoint; None when it never did. A loss of control, whether
+    or not the numbers blew up."""
+    t, x, y, z = cols["t"], cols["x"], cols["y"], cols["z"]
+    xd, yd, zd = cols["x_d"], cols["y_d"], cols["z_d"]
+    roll, pitch = cols["roll"], cols["pitch"]
+    if not t:
+        return None
+    span = ((xd[0] - x[0]) ** 2 + (yd[0] - y[0]) ** 2 + (zd[0] - z[0]) ** 2) ** 0.5
+    limit = (span + LOST_DISTANCE_M) ** 2
+    for k in range(len(t)):
+        if abs(roll[k]) > LOST_TILT_RAD or abs(pitch[k]) > LOST_TILT_RAD:
+            return t[k]
+        if (x[k] - xd[k]) ** 2 + (y[k] - yd[k]) ** 2 + (z[k] - zd[k]) ** 2 > limit:
+            return t[k]
+    return None

@@ -51,8 +51,12 @@ def report_markdown(metrics: dict, config_name: str, plots: list[str]) -> str:
         f"{_fmt(yaw['overshoot_pct'], '%')}, recovery {_fmt(yaw['recovery_time_s'], 's')}.",
         "",
         ""
-        if metrics.get("lost_at_s") is None
-        else f"**The simulation diverged at t = {metrics['lost_at_s']:.3f} s: vehicle lost, state frozen.**",
+        if metrics.get("diverged_at_s") is None
+        else f"**The simulation diverged at t = {metrics['diverged_at_s']:.3f} s: state frozen from then.**",
+        ""
+        if metrics.get("control_lost_at_s") is None
+        else f"**Control lost at t = {metrics['control_lost_at_s']:.3f} s (flipped past 90 deg or flown "
+        "away more than 10 m).**",
         f"**Every Table 3 row met: {'yes' if metrics['pass'] else 'no'}.**",
         "",
     ]

@@ -60,3 +60,15 @@ def allocate(
     ky = max(ky, 0.0)
     out = [min(max(c + rp[i] + ky * yw[i], 0.0), top) for i in range(4)]
     return (_sqrt(out[0]), _sqrt(out[1]), _sqrt(out[2]), _sqrt(out[3]))
+
+
+def allocate_clip(thrust: float, t1: float, t2: float, t3: float, a: Allocation
+                  ) -> tuple[float, float, float, float]:
+    """The naive alternative (PAPER-NOTES 8): the exact inverse mixer, each w_i^2 clipped to [0, w_max^2]."""
+    top = a.wsq_max
+    c = thrust * a.inv_4b
+    r = t1 * a.inv_2lb
+    p = t2 * a.inv_2lb
+    y = t3 * a.inv_4km
+    q = (c - p - y, c - r + y, c + p - y, c + r + y)
+    return tuple(_sqrt(min(max(v, 0.0), top)) for v in q)  # type: ignore[return-value]

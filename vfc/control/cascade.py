@@ -6,10 +6,11 @@ the laws themselves are the pure functions of the sibling modules.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from vfc.config import Config
-from vfc.control.allocation import Allocation, allocate
+from vfc.control.allocation import Allocation, allocate, allocate_clip
 from vfc.control.attitude import AttitudeGains, attitude_law
 from vfc.control.filters import first_order, second_order, wrap_pi
 from vfc.control.position import PositionGains, adapt, invert_thrust, position_law
@@ -30,6 +31,8 @@ class Gains:
     rotor_tau: float
     dt: float  # the base tick these gains were built for, s
     rotor_k: float  # 1 - exp(-dt / rotor_tau), the omega_d filter's discrete gain at dt
+    feedforward: bool  # pass the filters' derivatives on (False: zero, for the study of gap 7)
+    allocate: Callable[..., tuple[float, float, float, float]]  # allocate or allocate_clip (gap 8)
 
     def filter_gain(self, dt: float) -> float:
         """The omega_d filter's discrete gain for this dt (precomputed for the configured tick)."""
@@ -48,7 +51,12 @@ class Gains:
             c.rotor_filter_tau,
             cfg.sim.dt,
             1.0 - math.exp(-cfg.sim.dt / c.rotor_filter_tau),
+            c.feedforward,
+            allocate if c.allocation == "priority" else allocate_clip,
         )
+
+
+_ZERO3 = (0.0, 0.0, 0.0)
 
 
 class Cascade:
@@ -92,10 +100,12 @@ class Cascade:
         ax2, av2, aa2 = second_order(ax[2], av[2], yaw_t, wn, zeta, dt)
         self.att_x, self.att_v, self.att_a = (ax0, ax1, ax2), (av0, av1, av2), (aa0, aa1, aa2)
         rotor = x[12:16]
-        tau_a, s2 = attitude_law(x[6:9], x[9:12], rotor, self.att_x, self.att_v, self.att_a, self.d2, g.att)
+        ff = g.feedforward
+        dref, ddref = (self.att_v, self.att_a) if ff else (_ZERO3, _ZERO3)
+        tau_a, s2 = attitude_law(x[6:9], x[9:12], rotor, self.att_x, dref, ddref, self.d2, g.att)
         self.d2 = adapt(self.d2, s2, g.att.axes, dt)
         # Allocation (inverse mixer) and the rotor speed loop with its observer.
-        w_d = allocate(thrust, tau_a[0], tau_a[1], tau_a[2], g.alloc)
+        w_d = g.allocate(thrust, tau_a[0], tau_a[1], tau_a[2], g.alloc)
         wf, integ, z = self.w_f, self.integ, self.z
         k, tf, rg = g.filter_gain(dt), g.rotor_tau, g.rot
         w1, w2, w3, w4 = rotor
@@ -103,6 +113,8 @@ class Cascade:
         f2, d2 = first_order(wf[1], w_d[1], tf, k)
         f3, d3 = first_order(wf[2], w_d[2], tf, k)
         f4, d4 = first_order(wf[3], w_d[3], tf, k)
+        if not ff:
+            d1 = d2 = d3 = d4 = 0.0
         c1, i1, z1 = rotor_law(w1, f1, d1, integ[0], z[0], rg, dt)
         c2, i2, z2 = rotor_law(w2, f2, d2, integ[1], z[1], rg, dt)
         c3, i3, z3 = rotor_law(w3, f3, d3, integ[2], z[2], rg, dt)
