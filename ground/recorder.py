@@ -1,0 +1,159 @@
+"""Recording: every message both ways into a `.tlog` (8-byte big-endian wall-clock microseconds, then the
+raw MAVLink packet: the format pymavlink's mavlogdump.py and QGroundControl read), and the telemetry of
+the recording as a CSV in the vehicle's time.
+
+The CSV has one row per LOCAL_POSITION_NED of the vehicle (t = its time_boot_ms) with the latest
+ATTITUDE, rotor speeds and torques (ACTUATOR_OUTPUT_STATUS: actuator[0:4] rotor speeds rad/s, [4:8]
+applied and [8:12] commanded motor torques N m) and setpoint before it. The setpoint is the vehicle's
+POSITION_TARGET_LOCAL_NED when it sends one, else the last SET_POSITION_TARGET_LOCAL_NED this ground
+station sent (its time_boot_ms is our estimate of the vehicle's time). Columns are those of `vfc sim`'s
+telemetry.csv (ENU, SI) plus velocities, the velocity setpoint, mode and armed.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import struct
+import time
+from pathlib import Path
+from typing import IO, Any
+
+from ground import mav
+
+COLUMNS = (
+    "t", "x", "y", "z", "vx", "vy", "vz", "x_d", "y_d", "z_d", "vx_d", "vy_d", "vz_d",
+    "roll", "pitch", "yaw", "yaw_d", "w1", "w2", "w3", "w4",
+    "tau_cmd1", "tau_cmd2", "tau_cmd3", "tau_cmd4", "tau1", "tau2", "tau3", "tau4", "mode", "armed",
+)  # fmt: skip
+NAN = math.nan
+
+
+class TlogWriter:
+    """Appends timestamped packets; attach() hooks a client.Vehicle's received and sent messages."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._fh: IO[bytes] | None = self.path.open("wb")
+        self.count = 0
+
+    def write(self, msg: Any) -> None:
+        if self._fh is None or msg.get_type() == "BAD_DATA":
+            return
+        buf = msg.get_msgbuf()
+        if not buf:
+            return
+        usec = int(time.time() * 1e6) & ~3
+        self._fh.write(struct.pack(">Q", usec) + bytes(buf))
+        self.count += 1
+
+    def attach(self, vehicle: Any) -> None:
+        vehicle.on_message = self.write
+        vehicle.conn.mav.set_send_callback(lambda m: self.write(m))
+
+    def close(self) -> None:
+        if self._fh is not None:
+            self._fh.close()
+            self._fh = None
+
+
+def _text(v: Any) -> str:
+    return (v if isinstance(v, str) else v.decode(errors="replace")).rstrip("\x00")
+
+
+def tlog_rows(path: str | Path) -> tuple[list[dict[str, Any]], list[tuple[float, str]]]:
+    """Telemetry rows (see the module doc) and the vehicle's STATUSTEXTs (vehicle time, text)."""
+    mavutil, ml = mav.load()
+    log = mavutil.mavlink_connection(str(path), notimestamps=False)
+    vehicle_id: int | None = None
+    gcs_ids: set[int] = set()
+    att: Any = None
+    act: Any = None
+    target: Any = None  # the vehicle's own POSITION_TARGET_LOCAL_NED
+    sent: Any = None  # our SET_POSITION_TARGET_LOCAL_NED
+    mode, armed = "", 0
+    rows: list[dict[str, Any]] = []
+    texts: list[tuple[float, str]] = []
+    t_last = 0.0
+    try:
+        while True:
+            m = log.recv_match()
+            if m is None:
+                break
+            kind = m.get_type()
+            src = m.get_srcSystem()
+            if kind == "HEARTBEAT":
+                if m.type == ml.MAV_TYPE_GCS or m.autopilot == ml.MAV_AUTOPILOT_INVALID:
+                    gcs_ids.add(src)
+                    continue
+                if vehicle_id is None:
+                    vehicle_id = src
+                if src == vehicle_id and m.get_srcComponent() == 1:
+                    mode = mav.mode_name(m.custom_mode)
+                    armed = int(bool(m.base_mode & ml.MAV_MODE_FLAG_SAFETY_ARMED))
+                continue
+            if kind == "SET_POSITION_TARGET_LOCAL_NED" and (vehicle_id is None or src != vehicle_id):
+                sent = m
+                continue
+            if vehicle_id is None or src != vehicle_id:
+                continue
+            if kind == "ATTITUDE":
+                att = m
+            elif kind == "ACTUATOR_OUTPUT_STATUS":
+                act = m
+            elif kind == "POSITION_TARGET_LOCAL_NED":
+                target = m
+            elif kind == "STATUSTEXT":
+                texts.append((t_last, _text(m.text)))
+            elif kind == "LOCAL_POSITION_NED":
+                t_last = m.time_boot_ms / 1000.0
+                rows.append(_row(m, att, act, target or sent, mode, armed))
+    finally:
+        log.close()
+    return rows, texts
+
+
+def _row(lp: Any, att: Any, act: Any, sp: Any, mode: str, armed: int) -> dict[str, Any]:
+    x, y, z = mav.ned_to_enu((lp.x, lp.y, lp.z))
+    vx, vy, vz = mav.ned_to_enu((lp.vx, lp.vy, lp.vz))
+    r: dict[str, Any] = {"t": lp.time_boot_ms / 1000.0, "x": x, "y": y, "z": z, "vx": vx, "vy": vy, "vz": vz}
+    if att is not None:
+        r.update(roll=att.roll, pitch=-att.pitch, yaw=mav.yaw_ned_to_enu(att.yaw))
+    else:
+        r.update(roll=NAN, pitch=NAN, yaw=NAN)
+    if sp is not None:
+        mask = sp.type_mask
+        if mask & 0x7:
+            r.update(x_d=NAN, y_d=NAN, z_d=NAN)
+        else:
+            r["x_d"], r["y_d"], r["z_d"] = mav.ned_to_enu((sp.x, sp.y, sp.z))
+        if mask & 0x38:
+            r.update(vx_d=NAN, vy_d=NAN, vz_d=NAN)
+        else:
+            r["vx_d"], r["vy_d"], r["vz_d"] = mav.ned_to_enu((sp.vx, sp.vy, sp.vz))
+        r["yaw_d"] = NAN if mask & 0x400 else mav.yaw_ned_to_enu(sp.yaw)
+    else:
+        r.update(x_d=NAN, y_d=NAN, z_d=NAN, vx_d=NAN, vy_d=NAN, vz_d=NAN, yaw_d=NAN)
+    a = list(act.actuator) if act is not None else [NAN] * 12
+    for i in range(4):
+        r[f"w{i + 1}"] = a[i]
+        r[f"tau{i + 1}"] = a[4 + i]
+        r[f"tau_cmd{i + 1}"] = a[8 + i]
+    r["mode"], r["armed"] = mode, armed
+    return r
+
+
+def write_csv(rows: list[dict[str, Any]], path: str | Path) -> None:
+    with Path(path).open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(COLUMNS)
+        for r in rows:
+            w.writerow([f"{r[c]:.9g}" if isinstance(r[c], float) else r[c] for c in COLUMNS])
+
+
+def tlog_to_csv(tlog: str | Path, out_csv: str | Path) -> int:
+    """Convert a recording; returns the number of rows."""
+    rows, _ = tlog_rows(tlog)
+    write_csv(rows, out_csv)
+    return len(rows)
