@@ -39,13 +39,10 @@ def sig(x: np.ndarray, p: np.ndarray, out: np.ndarray) -> np.ndarray:
 
 def sat_unit(x: np.ndarray, width: np.ndarray, out: np.ndarray, mixed: bool) -> np.ndarray:
     """sgn(x) where width == 0, else the boundary layer sat(x / width) (nftsm.sat_unit, PAPER-NOTES 13)."""
-    out.fill(0.0)
-    np.copyto(out, 1.0, where=x > 0.0)
-    np.copyto(out, -1.0, where=x < 0.0)
+    np.sign(x, out=out)
     if mixed:
         y = _div(x, width)
-        np.copyto(y, 1.0, where=y > 1.0)
-        np.copyto(y, -1.0, where=y < -1.0)
+        np.clip(y, -1.0, 1.0, out=y)
         np.copyto(out, y, where=width > 0.0)
     return out
 
@@ -105,12 +102,35 @@ class _NFTSM:
         np.abs(s, out=t)
         np.power(t, self.mu, out=t)
         _mul(self.xi, t, out=t)
-        np.negative(t, out=t, where=s >= 0.0)
-        _add(r, t, out=r)
+        np.copysign(t, s, out=t)
+        _sub(r, t, out=r)
         _add(self.alpha, sl, out=sl)
         _mul(sl, de, out=sl)
         _sub(r, sl, out=r)
         return s, r
+
+
+class _Rows4:
+    """The rotor loop's per-vehicle constants repeated for the four rotors, (4, N) contiguous: numpy's
+    same-shape fast path costs half of a broadcast at N = 1000."""
+
+    def __init__(self, p: BatchParams) -> None:
+        for name in (
+            "rotor_tau",
+            "rotor_k",
+            "kappa",
+            "km",
+            "cv",
+            "jr",
+            "c_gain",
+            "eps",
+            "k",
+            "blayer",
+            "tau_h",
+            "tau_b",
+            "antiwindup",
+        ):
+            setattr(self, name, np.ascontiguousarray(np.broadcast_to(getattr(p, name), (4, p.n))))
 
 
 class BatchCascade:
@@ -138,6 +158,10 @@ class BatchCascade:
         self._any_exact = bool(p.exact.any())
         self._mixed_blayer = bool((p.blayer > 0.0).any())
         self._any_aw = bool(p.antiwindup.any())
+        self.r4 = _Rows4(p)
+        self._no_ff = ~p.feedforward if not p.feedforward.all() else None
+        self._any_clip = bool(p.alloc_clip.any())
+        self._zero3 = np.zeros((3, n))
         self._gz = np.zeros((3, n))
         self._gz[2] = p.gravity
         self._s3 = [np.empty((3, n)) for _ in range(4)]
@@ -251,6 +275,10 @@ class BatchCascade:
         p = self.p
         euler, rate, rotor = x[6:9], x[9:12], x[12:16]
         e, de, v = self._s3[0], self._s3[1], self._s3[2]
+        dref, ddref = self.att_v, self.att_a
+        if self._no_ff is not None:  # CTL_FF off: no filter derivatives passed on (gap 7)
+            dref = np.where(self._no_ff, 0.0, dref)
+            ddref = np.where(self._no_ff, 0.0, ddref)
         _sub(euler, self.att_x, out=e)
         wrap_pi(e[2], out=e[2])
         exact = self._any_exact
@@ -266,17 +294,19 @@ class BatchCascade:
             dphi[1] = qr * cph - rr * sph
             dphi[2] = a * icth
             np.copyto(dphi, rate, where=~p.exact)
-            _sub(dphi, self.att_v, out=de)
+            _sub(dphi, dref, out=de)
         else:
-            _sub(rate, self.att_v, out=de)
+            _sub(rate, dref, out=de)
         s, reach = self._att(e, de)
-        _sub(self.att_a, self.d2, out=v)
+        _sub(ddref, self.d2, out=v)
         _add(reach, v, out=v)
         if exact:
             dph, dth = dphi[0], dphi[1]
             sec2 = icth * icth
             # b = v - W' Omega, differentiating W(Phi) along Phi'.
-            b0 = v[0] - (qr * (cph * tth * dph + sph * sec2 * dth) + rr * (-sph * tth * dph + cph * sec2 * dth))
+            b0 = v[0] - (
+                qr * (cph * tth * dph + sph * sec2 * dth) + rr * (-sph * tth * dph + cph * sec2 * dth)
+            )
             b1 = v[1] + a * dph
             b2 = v[2] - (qr * (cph * dph + sph * tth * dth) + rr * (-sph * dph + cph * tth * dth)) * icth
             # Omega'_des = W^-1 b, W^-1 = [[1, 0, -s_th], [0, c_ph, s_ph c_th], [0, -s_ph, c_ph c_th]].
@@ -342,6 +372,11 @@ class BatchCascade:
         qmax = np.maximum.reduce(q, axis=0, out=s1[5])
         fits = np.greater_equal(qmin, 0.0, out=self._b1[0])
         np.logical_and(fits, np.less_equal(qmax, top, out=self._b1[1]), out=fits)
+        if self._any_clip:  # CTL_ALLOC clip: each w_i^2 of the exact inverse clipped to [0, w_max^2]
+            clipped = np.where(q < 0.0, 0.0, q)
+            clipped = np.where(clipped > top, top, clipped)
+            np.copyto(q, clipped, where=p.alloc_clip)
+            fits = fits | p.alloc_clip
         if not fits.all():
             # min(rp), max(rp) as Python's min/max: the first extreme in rotor order.
             lo, hi = s1[4], s1[5]
@@ -380,11 +415,11 @@ class BatchCascade:
             np.logical_or(m_hi, m_lo, out=m_hi)
             for i in range(4):  # ky = min(ky, candidate) in rotor order, as the float loop
                 np.copyto(ky, cand[i], where=m_hi[i] & (cand[i] < ky))
-            np.copyto(ky, 0.0, where=0.0 > ky)
+            np.copyto(ky, 0.0, where=ky < 0.0)
             out = s4[5]
             _mul(ky, yw, out=out)
             _add(base, out, out=out)
-            np.copyto(out, 0.0, where=0.0 > out)
+            np.copyto(out, 0.0, where=out < 0.0)
             np.copyto(out, np.broadcast_to(top, out.shape), where=top < out)
             np.copyto(q, out, where=~fits)
         np.sqrt(q, out=q)
@@ -395,7 +430,7 @@ class BatchCascade:
         """Command filter on w_d, then the DOB-SMC rotor law (rotor.rotor_law, paper, rotor loop):
         e = w - w_d, s = e + kappa int e, Gamma = -(k_m w^2 + c_v w)/j_r - w_d' + kappa e,
         c = (D + eta) sgn(s - z), tau = j_r (-Gamma - c - eps sgn(s) - k s), z' = tau/j_r + Gamma + c."""
-        p = self.p
+        p = self.r4
         dt = self.dt
         s4 = self._s4
         wf = self.w_f
@@ -405,6 +440,8 @@ class BatchCascade:
         _div(t, p.rotor_tau, out=d)
         _mul(t, p.rotor_k, out=t)
         _add(wf, t, out=wf)
+        if self._no_ff is not None:
+            np.copyto(d, 0.0, where=self._no_ff)
         _sub(w, wf, out=e)
         _mul(p.kappa, self.integ, out=s)
         _add(e, s, out=s)
@@ -433,13 +470,17 @@ class BatchCascade:
         drive = s4[6]
         np.copyto(drive, tau)
         if self._any_aw:
-            aw = p.antiwindup
-            hi = (tau > p.tau_h) & aw
-            lo = (tau < p.tau_b) & aw & ~hi
-            np.copyto(drive, np.broadcast_to(p.tau_h, drive.shape), where=hi)
-            np.copyto(drive, np.broadcast_to(p.tau_b, drive.shape), where=lo)
+            hi, lo, stop = self._b4
+            np.greater(tau, p.tau_h, out=hi)
+            np.logical_and(hi, p.antiwindup, out=hi)
+            np.less(tau, p.tau_b, out=lo)
+            np.logical_and(lo, p.antiwindup, out=lo)
+            np.copyto(drive, p.tau_h, where=hi)
+            np.copyto(drive, p.tau_b, where=lo)
             # integrate unless saturated in the direction e asks: above, only e >= 0; below, only e <= 0
-            integrate = np.where(hi, e >= 0.0, np.where(lo, e <= 0.0, True))
+            np.logical_and(hi, np.less(e, 0.0, out=stop), out=hi)
+            np.logical_and(lo, np.greater(e, 0.0, out=stop), out=lo)
+            np.logical_or(hi, lo, out=stop)
         _div(drive, p.jr, out=drive)
         _add(drive, gam, out=drive)
         _add(drive, c, out=drive)
@@ -447,7 +488,7 @@ class BatchCascade:
         _add(self.z, drive, out=self.z)
         _mul(e, dt, out=t)
         if self._any_aw:
-            np.add(self.integ, t, out=self.integ, where=integrate)
+            np.add(self.integ, t, out=self.integ, where=~stop)
         else:
             _add(self.integ, t, out=self.integ)
         return tau

@@ -10,7 +10,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from vfc import metrics as _fm
 from vfc.metrics import BAND, TABLE3
+
+# Loss-of-control limits of flight_metrics (absent from older cores: then not reported).
+_LOST_TILT = getattr(_fm, "LOST_TILT_RAD", None)
+_LOST_DIST = getattr(_fm, "LOST_DISTANCE_M", None)
 
 AXES = ("x", "y", "z", "yaw")
 KEYS = ("settling_time_s", "overshoot_pct", "recovery_time_s")
@@ -44,11 +49,20 @@ class MetricsAccumulator:
         self.peak_app = np.full(n, -np.inf)
         self.min_app = np.full(n, np.inf)
         self.within = np.ones(n, dtype=bool)
+        self.control_lost = np.full(n, np.nan)  # s, NaN: never
         self._err = np.empty((4, n))
         self._out = np.empty((4, n), dtype=bool)
 
-    def add(self, t: float, y: np.ndarray, tau_cmd: np.ndarray, tau_app: np.ndarray) -> None:
-        """One row: time t (s), responses y (4, N) as (x, y, z, yaw), torques (4, N) commanded, applied."""
+    def add(
+        self,
+        t: float,
+        y: np.ndarray,
+        tau_cmd: np.ndarray,
+        tau_app: np.ndarray,
+        tilt: np.ndarray | None = None,
+    ) -> None:
+        """One row: time t (s), responses y (4, N) as (x, y, z, yaw), torques (4, N) commanded and
+        applied, tilt (2, N) roll and pitch (for the loss-of-control time)."""
         k = self.count
         if k == 0:
             self._t0 = t
@@ -56,6 +70,17 @@ class MetricsAccumulator:
             self.step = self.target - self.y0
             self.band = BAND * np.abs(self.step)
             self.sign = np.where(self.step > 0, 1.0, -1.0)
+            if _LOST_DIST is not None:
+                d = self.target[:3] - self.y0[:3]
+                span = (d[0] ** 2 + d[1] ** 2 + d[2] ** 2) ** 0.5
+                self.lost_limit = (span + _LOST_DIST) ** 2
+        if _LOST_TILT is not None and tilt is not None:
+            # control_lost_at: first row flipped past 90 deg or flown LOST_DISTANCE_M beyond the span.
+            e = self._err[:3]
+            np.subtract(y[:3], self.target[:3], out=e)
+            d2 = e[0] ** 2 + e[1] ** 2 + e[2] ** 2
+            gone = (np.abs(tilt) > _LOST_TILT).any(axis=0) | (d2 > self.lost_limit)
+            np.copyto(self.control_lost, t, where=gone & np.isnan(self.control_lost))
         self._times.append(t)
         err, out = self._err, self._out
         np.subtract(y, self.target, out=err)
@@ -124,6 +149,9 @@ class MetricsAccumulator:
                 ok &= row
         res["table3.torque_bounded"] = self.within.copy()
         ok &= self.within
+        if _LOST_TILT is not None:
+            res["control_lost_at_s"] = self.control_lost.copy()
+            ok &= np.isnan(self.control_lost)
         res["pass"] = ok
         return res
 
@@ -139,6 +167,8 @@ def vehicle_dict(res: dict[str, np.ndarray], i: int) -> dict:
     for axis in AXES:
         out[axis] = {k: val(res[f"{axis}.{k}"]) for k in KEYS}
     out["torque"] = {k.split(".", 1)[1]: val(v) for k, v in res.items() if k.startswith("torque.")}
+    if "control_lost_at_s" in res:
+        out["control_lost_at_s"] = val(res["control_lost_at_s"])
     out["table3"] = {k.split(".", 1)[1]: bool(v[i]) for k, v in res.items() if k.startswith("table3.")}
     out["pass"] = bool(res["pass"][i])
     return out

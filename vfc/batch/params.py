@@ -136,6 +136,8 @@ class BatchParams:
     k: np.ndarray
     c_gain: np.ndarray
     blayer: np.ndarray
+    feedforward: np.ndarray  # bool: Phi_d', Phi_d'', w_d' feed-forward (gap 7)
+    alloc_clip: np.ndarray  # bool: per-rotor clip instead of torque priority (gap 8)
 
     @classmethod
     def from_configs(cls, cfgs: Sequence[Config]) -> BatchParams:
@@ -223,4 +225,6 @@ class BatchParams:
             k=_col(cfgs, "rotor", "k"),
             c_gain=_col(cfgs, "rotor", "d_bound") + _col(cfgs, "rotor", "eta"),
             blayer=_col(cfgs, ctl, "boundary_layer"),
+            feedforward=np.array([getattr(c.control, "feedforward", True) for c in cfgs]),
+            alloc_clip=np.array([getattr(c.control, "allocation", "priority") == "clip" for c in cfgs]),
         )

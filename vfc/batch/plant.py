@@ -39,12 +39,16 @@ class BatchPlant:
         self.t = 0.0  # simulated time of the (common) state clock, s
         self.lost = np.zeros(n, dtype=bool)
         self.lost_at = np.full(n, np.nan)  # s; NaN: never lost
+        self._any_lost = False
         self._k = [np.empty_like(self.x) for _ in range(4)]
         self._xs = np.empty_like(self.x)
         self._sin = np.empty((3, n))
         self._cos = np.empty((3, n))
         self._q = np.empty((4, n))
         self._u = np.empty((4, n))  # rotor input u_i, rad/s^2
+        r4 = lambda a: np.ascontiguousarray(np.broadcast_to(a, (4, n)))  # noqa: E731
+        self._kmj4, self._cvj4, self._ijr4 = r4(p.k_kmj), r4(p.k_cvj), r4(p.inv_jr)
+        self._tau_b4, self._tau_h4 = r4(p.tau_b), r4(p.tau_h)
         self._r = np.empty((3, n))
         self._rr = np.empty((3, n))
         self._dir = np.empty((3, n))
@@ -163,8 +167,8 @@ class BatchPlant:
         # Rotor dynamics j_r w_i' = sat(tau_i) - k_m w_i^2 - c_v w_i + d_i, divided by j_r:
         # w_i' = u_i - w_i (k_m/j_r w_i + c_v/j_r), u_i = (sat(tau_i) + d_i) / j_r held over the step.
         o = out[12:16]
-        mul(p.k_kmj, w, out=o)
-        add(o, p.k_cvj, out=o)
+        mul(self._kmj4, w, out=o)
+        add(o, self._cvj4, out=o)
         mul(w, o, out=o)
         sub(self._u, o, out=o)
 
@@ -173,12 +177,17 @@ class BatchPlant:
         p = self.p
         ta = self.tau_applied
         # sat(tau_i): hi if tau > hi else lo if tau < lo else tau (a lost vehicle keeps its last one).
-        live = ~self.lost
-        np.copyto(ta, tau_cmd, where=live)
-        np.copyto(ta, np.broadcast_to(p.tau_b, ta.shape), where=(tau_cmd < p.tau_b) & live)
-        np.copyto(ta, np.broadcast_to(p.tau_h, ta.shape), where=(tau_cmd > p.tau_h) & live)
+        if self._any_lost:
+            live = ~self.lost
+            np.copyto(ta, tau_cmd, where=live)
+            np.copyto(ta, self._tau_b4, where=(tau_cmd < self._tau_b4) & live)
+            np.copyto(ta, self._tau_h4, where=(tau_cmd > self._tau_h4) & live)
+        else:
+            np.copyto(ta, tau_cmd)
+            np.copyto(ta, self._tau_b4, where=tau_cmd < self._tau_b4)
+            np.copyto(ta, self._tau_h4, where=tau_cmd > self._tau_h4)
         _add(ta, self.rotor_dist, out=self._u)
-        _mul(self._u, p.inv_jr, out=self._u)
+        _mul(self._u, self._ijr4, out=self._u)
         x, xs, n = self.x, self._xs, self._n
         k1, k2, k3, k4 = self._k
         h2 = 0.5 * dt
@@ -209,18 +218,17 @@ class BatchPlant:
         np.logical_and(bad, self._tmp, out=bad)
         np.logical_not(bad, out=bad)
         np.logical_and(bad, np.logical_not(self.lost, out=self._tmp), out=self._tmp)  # newly lost
-        if self._tmp.any():
-            self.lost_at[self._tmp] = self.t
+        np.copyto(self.lost_at, self.t, where=self._tmp)
         np.logical_or(self.lost, bad, out=self.lost)
+        self._any_lost = self._any_lost or bool(bad.any())
         self.t += dt
         # Rotors are driven one way only (ESC), so a speed never reverses through zero.
         w = n[12:16]
         np.copyto(w, 0.0, where=w < 0.0)
         # Ground contact at z = 0: the ground pushes back, holds the vehicle level and still.
         contact = np.logical_and(p.ground, n[2] <= 0.0, out=bad)
-        if contact.any():
-            np.copyto(n[2:8], 0.0, where=contact)
-            np.copyto(n[9:12], 0.0, where=contact)
-        if self.lost.any():
+        np.copyto(n[2:8], 0.0, where=contact)
+        np.copyto(n[9:12], 0.0, where=contact)
+        if self._any_lost:
             np.copyto(n, x, where=self.lost)
         self.x, self._n = n, x

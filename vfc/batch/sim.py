@@ -21,7 +21,18 @@ from vfc.plant.state import STATE_SIZE
 from vfc.sim import COLUMNS
 
 # Telemetry columns of vfc.sim that come straight from the state vector.
-_STATE_COLS = {"x": 0, "y": 1, "z": 2, "roll": 6, "pitch": 7, "yaw": 8, "w1": 12, "w2": 13, "w3": 14, "w4": 15}
+_STATE_COLS = {
+    "x": 0,
+    "y": 1,
+    "z": 2,
+    "roll": 6,
+    "pitch": 7,
+    "yaw": 8,
+    "w1": 12,
+    "w2": 13,
+    "w3": 14,
+    "w4": 15,
+}
 
 
 @dataclass(frozen=True, slots=True)
@@ -146,7 +157,7 @@ def simulate_batch(
             np.clip(tau, p.tau_b, p.tau_h, out=ta)
         if record:
             history[k, 19:23] = ta
-        acc.add(t, y_rows, tau, ta)
+        acc.add(t, y_rows, tau, ta, x[6:8])
         if progress is not None and (k % every == 0 or k == steps):
             progress(k, steps)
     return BatchResult(acc.finish(), plant.lost_at.copy(), bad_count, history)
