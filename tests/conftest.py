@@ -11,8 +11,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import settings
 
 from vfc import config
+
+# No per-example deadline: on a loaded 2-core CI machine a GC pause is not a failure of the math.
+settings.register_profile("vfc", deadline=None)
+settings.load_profile("vfc")
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"

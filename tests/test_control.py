@@ -16,7 +16,7 @@ from vfc.control.allocation import Allocation, allocate
 from vfc.control.attitude import AttitudeGains, attitude_law
 from vfc.control.cascade import Cascade, Gains
 from vfc.control.filters import first_order, second_order, wrap_pi
-from vfc.control.nftsm import Lambda, reaching_law, sat_unit, sig, surface
+from vfc.control.nftsm import Axis, Lambda, nftsm, reaching_law, sat_unit, sig, surface
 from vfc.control.position import PositionGains, invert_thrust, position_law
 from vfc.control.rotor import RotorGains, rotor_law
 from vfc.control.setpoint import Setpoint
@@ -133,6 +133,21 @@ def test_scaled_lambda_is_odd_lipschitz_and_its_slope_is_its_derivative(e, beta)
     assume(abs(abs(e) - ES) > 2 * h and abs(e) > 2 * h)
     numeric = (lam.value(e + h) - lam.value(e - h)) / (2 * h)
     assert numeric == pytest.approx(lam.slope(e), rel=1e-5, abs=1e-6)
+
+
+@given(
+    st.floats(min_value=-0.5, max_value=0.5),
+    st.floats(min_value=-5.0, max_value=5.0),
+    st.sampled_from(["paper", "scaled"]),
+    st.sampled_from([0.5, 1.0]),
+)
+def test_fused_nftsm_agrees_with_surface_and_reaching_law(e, de, form, beta):
+    axis = Axis.make(8.0, beta, 10.0, 1.0, 1.0, 3, 5, 0.6, ES, form)
+    lam = Lambda.make(beta, 3, 5, ES, form)
+    s, v = nftsm(e, de, axis)
+    s_ref = surface(e, de, 8.0, lam)
+    assert s == pytest.approx(s_ref, rel=1e-12, abs=1e-15)
+    assert v == pytest.approx(reaching_law(e, de, s_ref, 8.0, 10.0, 1.0, 0.6, lam), rel=1e-12, abs=1e-12)
 
 
 def test_lambda_rejects_an_unknown_form():
