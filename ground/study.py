@@ -9,14 +9,12 @@
 It then rewrites the blocks between `<!-- study:NAME -->` and `<!-- /study:NAME -->` in
 docs/paper-reproduction.md with the fresh tables, so the document cannot drift from the code.
 Only public pieces of vfc are used (config, simulate, flight_metrics, Plant, Cascade and the pure
-control-law functions); where the study needs a switch vfc does not have (no feed-forward, a per-rotor
-clip in place of the inverse mixer), `switched_cascade` rebinds, inside the study's own process, the law
-function the cascade calls; if the cascade stops calling it, those rows say so and are skipped.
+control-law functions); the ablations of gaps 7 and 8 use the config switches control.feedforward
+(CTL_FF) and control.allocation (CTL_ALLOC = clip).
 """
 
 from __future__ import annotations
 
-import contextlib
 import csv
 import dataclasses
 import itertools
@@ -172,44 +170,6 @@ def chatter(cols: dict[str, list[float]], t0: float = 3.0, t1: float = 4.99) -> 
 # Custom loops: the same loop as vfc.sim.simulate, with probes and an optional re-stated cascade
 
 
-@contextlib.contextmanager
-def switched_cascade(kind: str):
-    """Switches vfc does not have, applied by rebinding, in this process only, the law functions that
-    vfc.control.cascade calls (no file of vfc changes): 'noff' passes zero feed-forward (Phi_d', Phi_d''
-    to attitude_law, w_d' to rotor_law); 'naive' replaces allocate by a per-rotor clip of the exact
-    inverse mixer. Yields a dict counting the calls, so a cascade that stopped calling them is detected."""
-    import vfc.control.cascade as casc
-
-    calls = {"attitude_law": 0, "rotor_law": 0, "allocate": 0}
-    saved = {name: getattr(casc, name) for name in calls if hasattr(casc, name)}
-    att, rot = saved.get("attitude_law"), saved.get("rotor_law")
-    zero3 = (0.0, 0.0, 0.0)
-
-    def att_noff(euler, rate, rotor, ref, dref, ddref, d_hat, g):
-        calls["attitude_law"] += 1
-        return att(euler, rate, rotor, ref, zero3, zero3, d_hat, g)
-
-    def rot_noff(w, w_d, dw_d, integ, z, g, dt):
-        calls["rotor_law"] += 1
-        return rot(w, w_d, 0.0, integ, z, g, dt)
-
-    def naive(thrust, t1, t2, t3, a):
-        calls["allocate"] += 1
-        c, r, p, y = thrust * a.inv_4b, t1 * a.inv_2lb, t2 * a.inv_2lb, t3 * a.inv_4km
-        q = (c - p - y, c - r + y, c + p - y, c + r + y)
-        return tuple(math.sqrt(min(max(v, 0.0), a.wsq_max)) for v in q)
-
-    try:
-        if kind == "noff":
-            casc.attitude_law, casc.rotor_law = att_noff, rot_noff
-        elif kind == "naive":
-            casc.allocate = naive
-        yield calls
-    finally:
-        for name, fn in saved.items():
-            setattr(casc, name, fn)
-
-
 def run_loop(cfg, duration: float, ctrl_factory=None, probe: Callable | None = None):
     """vfc.sim.simulate's loop with a probe(t, x_before, tau, plant, ctrl, snap) after each update;
     returns (telemetry columns, lost_at_s)."""
@@ -271,18 +231,7 @@ def run_loop(cfg, duration: float, ctrl_factory=None, probe: Callable | None = N
 
 
 def custom_flight(cfg, duration: float, kind: str):
-    """kind: 'noff' (no feed-forward), 'naive' (per-rotor clip), 'observer' (observer/gyro probes)."""
-    if kind in ("noff", "naive"):
-        with switched_cascade(kind) as calls:
-            cols, lost = run_loop(cfg, duration)
-        need = ("attitude_law", "rotor_law") if kind == "noff" else ("allocate",)
-        if any(calls[n] == 0 for n in need):
-            return (
-                None,
-                None,
-                {"note": "vfc.control.cascade no longer calls " + ", ".join(need) + ": switch not applied"},
-            )
-        return cols, lost, {}
+    """kind: 'observer' (observer/gyro probes along the flight)."""
     if kind == "observer":
         return observer_flight(cfg, duration)
     raise ValueError(kind)
@@ -650,12 +599,12 @@ def notes_jobs(quick: bool) -> list[dict[str, Any]]:
         add(f"7/consistent att_wn={wn:g}", "consistent", {**B, "CTL_ATT_WN": wn})
     for tau in (0.0001, 0.001, 0.02, 0.05):
         add(f"7/consistent rotor_tau={tau:g}", "consistent", {**B, "CTL_ROT_TAU": tau})
-    add("7/consistent no feed-forward", "consistent", B, kind="noff")
-    add("7/paper+jr-unbounded no feed-forward", "paper+jr", U, kind="noff")
-    add("8/consistent per-rotor clip", "consistent", B, kind="naive")
+    add("7/consistent no feed-forward", "consistent", {**B, "CTL_FF": False})
+    add("7/paper+jr-unbounded no feed-forward", "paper+jr", {**U, "CTL_FF": False})
+    add("8/consistent per-rotor clip", "consistent", {**B, "CTL_ALLOC": "clip"})
     for th in (0.03, 0.05):
         add(f"8/consistent tau_h={th:g}", "consistent", bounds(th))
-        add(f"8/consistent tau_h={th:g} per-rotor clip", "consistent", bounds(th), kind="naive")
+        add(f"8/consistent tau_h={th:g} per-rotor clip", "consistent", {**bounds(th), "CTL_ALLOC": "clip"})
     add("8/consistent omega_margin=1", "consistent", {**B, "CTL_W_MARGIN": 1.0})
     add("9/paper tau_h=0.1 observer", "paper", B, kind="observer")
     add("9/paper unbounded observer", "paper", U, kind="observer")

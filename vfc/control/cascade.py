@@ -107,7 +107,8 @@ class Cascade:
         # Allocation (inverse mixer) and the rotor speed loop with its observer.
         w_d = g.allocate(thrust, tau_a[0], tau_a[1], tau_a[2], g.alloc)
         wf, integ, z = self.w_f, self.integ, self.z
-        k, tf, rg = g.filter_gain(dt), g.rotor_tau, g.rot
+        k = g.rotor_k if dt == g.dt else g.filter_gain(dt)
+        tf, rg = g.rotor_tau, g.rot
         w1, w2, w3, w4 = rotor
         f1, d1 = first_order(wf[0], w_d[0], tf, k)
         f2, d2 = first_order(wf[1], w_d[1], tf, k)

@@ -12,7 +12,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from vfc.config import Config
-from vfc.control.nftsm import sat_unit
 
 
 @dataclass(frozen=True, slots=True)
@@ -52,11 +51,20 @@ def rotor_law(
 ) -> tuple[float, float, float]:
     """One rotor: returns (commanded torque tau_i N m, new int e, new observer state z)."""
     e = w - w_d
-    kappa, jr, blayer = g.kappa, g.jr, g.blayer
+    kappa, jr, bl = g.kappa, g.jr, g.blayer
     s = e + kappa * integ
     gam = -(g.km * w + g.cv) * w / jr - dw_d + kappa * e
-    c = g.c_gain * sat_unit(s - z, blayer)
-    tau = jr * (-gam - c - g.eps * sat_unit(s, blayer) - g.k * s)
+    sigma = s - z
+    if bl > 0.0:  # boundary layer sat(x / phi) in place of sgn(x) (PAPER-NOTES 13); as nftsm.sat_unit
+        us = s / bl
+        us = 1.0 if us > 1.0 else -1.0 if us < -1.0 else us
+        uo = sigma / bl
+        uo = 1.0 if uo > 1.0 else -1.0 if uo < -1.0 else uo
+    else:
+        us = 1.0 if s > 0.0 else -1.0 if s < 0.0 else 0.0
+        uo = 1.0 if sigma > 0.0 else -1.0 if sigma < 0.0 else 0.0
+    c = g.c_gain * uo
+    tau = jr * (-gam - c - g.eps * us - g.k * s)
     if g.antiwindup:
         hi, lo = g.tau_h, g.tau_b
         if tau > hi:
