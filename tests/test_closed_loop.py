@@ -197,9 +197,8 @@ def test_paper_with_unbounded_torque_flies_but_its_gains_overshoot_in_the_plane(
     paper_cfg, unbounded_cfg, unbounded_flight, metrics_of
 ):
     """Issue 2 asks for Table 3 with unbounded torque. Measured: no saturation and no divergence; z meets
-    every row and all axes settle at the setpoint, but the horizontal step overshoots past 5 % (the
-    position loop's tilt demand, passed through the 5 s rotors of j_r = 2.3e-3, lags). The failing rows
-    are overshoot rows only; this is a documented finding, not a pass."""
+    every row and all axes settle at the setpoint, but the horizontal step overshoots past 5 %. The
+    failing rows are overshoot rows only; this is a documented finding, not a pass."""
     r, c = unbounded_flight
     s = unbounded_cfg.scenario
     assert r.lost_at_s is None and r.nonfinite_ticks == 0
@@ -259,3 +258,18 @@ def test_a_non_finite_command_is_replaced_before_the_plant(consistent_cfg, monke
     assert received[100] == received[101] == received[102] == received[99]
     assert received[250] == received[249]
     assert all(math.isfinite(v) for row in r.rows for v in row)
+
+
+def test_the_printed_rotor_inertia_is_what_makes_the_unbounded_paper_overshoot(
+    unbounded_cfg, unbounded_flight
+):
+    """PAPER-NOTES 10: j_r = 2.3e-3 (larger than J_z) makes rotors that lag the attitude loop. With the
+    exponent typo fixed (2.3e-5) and everything else as printed, the horizontal overshoot shrinks a lot."""
+    _, c = unbounded_flight
+    fixed = _with(unbounded_cfg, VEH_JR=2.3e-5)
+    r = simulate(fixed)
+    m_fixed = _metrics(fixed, _columns(r))
+    m_printed = _metrics(unbounded_cfg, c)
+    assert r.lost_at_s is None
+    for axis in ("x", "y"):
+        assert m_fixed[axis]["overshoot_pct"] < 0.5 * m_printed[axis]["overshoot_pct"], axis
