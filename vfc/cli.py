@@ -109,6 +109,50 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _run(args: argparse.Namespace) -> int:
+    import logging
+    import signal
+
+    from vfc import config
+    from vfc.mavlink.autopilot import Autopilot
+    from vfc.runtime.clock import make_clock
+    from vfc.runtime.live import live_loop
+    from vfc.scenario import Scenario
+    from vfc.vehicle import Vehicle
+
+    logging.basicConfig(
+        level=getattr(logging, args.log.upper()), format="vfc: %(message)s", stream=sys.stderr
+    )
+    cfg = config.load(args.config)
+    if args.speed != "max":
+        try:
+            if not float(args.speed) > 0.0:
+                raise ValueError
+        except ValueError:
+            raise VfcError(f"--speed {args.speed}: a positive number (1 = real time) or 'max'") from None
+    if args.duration is not None and not args.duration >= 0.0:
+        raise VfcError(f"--duration {args.duration}: must be zero or more seconds")
+    urls = [u for u in (args.gcs, args.api, *args.link) if u and u != "none"]
+    vehicle = Vehicle(cfg, Scenario.from_config(cfg).initial if args.scenario else None)
+    if args.scenario:
+        vehicle.fly_scenario()
+    ap = Autopilot(vehicle, urls, sysid=args.sysid)
+    loop = live_loop(make_clock(args.speed), vehicle, ap)
+    ap.start()
+    print(
+        f"vfc run: sysid {args.sysid}, speed {args.speed}, links: {', '.join(urls) or 'none'}",
+        file=sys.stderr,
+    )
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: loop.stop())
+    try:
+        loop.run(None if args.duration is None else round(args.duration / cfg.sim.dt))
+    finally:
+        ap.close()
+        print(f"vfc run: {loop.stats.line()}", file=sys.stderr)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="vfc", description="A MAVLink-speaking virtual flight controller.")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -121,6 +165,19 @@ def build_parser() -> argparse.ArgumentParser:
     par = sub.add_parser("params", help="list the parameter table")
     par.add_argument("--markdown", action="store_true", help="as a Markdown table")
     par.set_defaults(func=_params)
+    run = sub.add_parser(
+        "run", help="the live vehicle: real-time loop behind a MAVLink autopilot (PX4 identity)"
+    )
+    run.add_argument("--config", required=True, help="TOML config, e.g. configs/consistent.toml")
+    run.add_argument("--sysid", type=int, default=1, help="MAVLink system id (default 1)")
+    run.add_argument("--speed", default="1", help="1 = real time (default), N = N times faster, max")
+    run.add_argument("--gcs", default="udpout:127.0.0.1:14550", help="ground station link, or none")
+    run.add_argument("--api", default="udpout:127.0.0.1:14540", help="API (MAVSDK) link, or none")
+    run.add_argument("--link", action="append", default=[], help="another link (repeatable)")
+    run.add_argument("--duration", type=float, default=None, help="stop after this much simulated time, s")
+    run.add_argument("--scenario", action="store_true", help="fly the config's scenario as `vfc sim` does")
+    run.add_argument("--log", default="info", choices=("debug", "info", "warning"), help="log level")
+    run.set_defaults(func=_run)
     run = sub.add_parser(
         "run", help="the live vehicle: real-time loop behind a MAVLink autopilot (PX4 identity)"
     )

@@ -1,0 +1,211 @@
+"""The autopilot face: channels (links with their codecs), dispatch of incoming messages to the
+services, telemetry on dividers, STATUSTEXT for refusals and the vehicle's notices.
+
+Runs inside the loop's thread: `poll(k)` reads every link (non-blocking, batched) and answers; `emit(k)`
+sends the streams due at tick k. Nothing here blocks and nothing opens sockets before `start()`.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from typing import Any
+
+from vfc.mavlink import commands, offboard, pymav
+from vfc.mavlink.convert import Geo
+from vfc.mavlink.links import Channel, open_link
+from vfc.mavlink.missions import MissionService
+from vfc.mavlink.params import ParamService
+from vfc.mavlink.streams import Scheduler, Telemetry
+from vfc.vehicle import Severity, Vehicle
+
+log = logging.getLogger("vfc.mavlink")
+MAV_TYPE_GCS = 6
+FTP_NAK, FTP_FILE_NOT_FOUND = 129, 10
+
+
+class Autopilot:
+    """A PX4-looking MAVLink autopilot in front of a Vehicle, on any number of links."""
+
+    def __init__(self, vehicle: Vehicle, urls: list[str], sysid: int = 1) -> None:
+        if not 1 <= sysid <= 255:
+            raise ValueError(f"sysid {sysid}: must be 1..255")
+        self.vehicle = vehicle
+        self.sysid = sysid
+        self.urls = list(urls)
+        self.d = pymav.dialect()
+        f = vehicle.cfg.flight
+        self.geo = Geo(f.home_lat, f.home_lon, f.home_alt)
+        self.telemetry = Telemetry(self.d, vehicle, self.geo, round(time.time() * 1e6))
+        self.scheduler = Scheduler(self.telemetry, vehicle.dt)
+        self.params = ParamService(self)
+        self.missions = MissionService(self)
+        self.commands = commands.CommandService(self)
+        self.channels: list[Channel] = []
+        self._after: list[tuple[Channel, Any]] = []
+        self._throttle: dict[str, float] = {}
+        self._dispatch = {
+            "HEARTBEAT": self._heartbeat,
+            "COMMAND_LONG": self.commands.handle,
+            "COMMAND_INT": self.commands.handle,
+            "SET_MODE": self._set_mode,
+            "PARAM_REQUEST_LIST": lambda ch, m: self.params.request_list(ch),
+            "PARAM_REQUEST_READ": lambda ch, m: self.params.request_read(
+                ch, _name(m.param_id), m.param_index
+            ),
+            "PARAM_SET": lambda ch, m: self.params.set(ch, _name(m.param_id), m.param_value, m.param_type),
+            "MISSION_REQUEST_LIST": self.missions.request_list,
+            "MISSION_REQUEST_INT": lambda ch, m: self.missions.request_item(ch, m, True),
+            "MISSION_REQUEST": lambda ch, m: self.missions.request_item(ch, m, False),
+            "MISSION_COUNT": self.missions.count,
+            "MISSION_ITEM_INT": self.missions.item,
+            "MISSION_ITEM": self.missions.item,
+            "MISSION_CLEAR_ALL": self.missions.clear,
+            "MISSION_SET_CURRENT": self.missions.set_current,
+            "SET_POSITION_TARGET_LOCAL_NED": self._setpoint_local,
+            "SET_POSITION_TARGET_GLOBAL_INT": self._setpoint_global,
+            "TIMESYNC": self._timesync,
+            "PING": self._ping,
+            "FILE_TRANSFER_PROTOCOL": self._ftp,
+        }
+
+    # ---- lifecycle --------------------------------------------------------------------------------
+    def start(self) -> None:
+        """Open the links and send the first HEARTBEAT at once."""
+        for i, url in enumerate(self.urls):
+            link = open_link(url)
+            link.open()
+            ch = Channel(i, link, self.d, self.sysid)
+            self.scheduler.add_channel(ch, self.vehicle.k)
+            self.channels.append(ch)
+            log.info(
+                "link %d: %s",
+                i,
+                url + (f" (local port {link.local_port})" if hasattr(link, "local_port") else ""),
+            )
+        self.emit(self.vehicle.k)
+
+    def close(self) -> None:
+        for ch in self.channels:
+            ch.link.close()
+        self.channels = []
+
+    # ---- per tick ---------------------------------------------------------------------------------
+    def emit(self, k: int) -> None:
+        self.scheduler.emit(self.channels, k)
+
+    def poll(self, k: int) -> None:
+        """Read and answer everything waiting on every link, then the vehicle's notices."""
+        own = (self.sysid, 1)
+        for ch in self.channels:
+            for data in ch.link.read():
+                try:
+                    msgs = ch.mav.parse_buffer(data) or ()
+                except Exception as exc:  # pymavlink raises many kinds on malformed input
+                    ch.bad += 1
+                    log.debug("link %d: unparsable frame: %s", ch.index, exc)
+                    continue
+                for m in msgs:
+                    if (m.get_srcSystem(), m.get_srcComponent()) == own:
+                        continue
+                    ch.rx += 1
+                    handler = self._dispatch.get(m.get_type())
+                    if handler is None or not self._for_me(m):
+                        continue
+                    try:
+                        handler(ch, m)
+                    except Exception:  # a bug in a handler must not stop the vehicle
+                        log.exception("link %d: handling %s failed", ch.index, m.get_type())
+        self.params.pump()
+        self.missions.poll()
+        v = self.vehicle
+        if v.notices:
+            for sev, text in v.drain_notices():
+                self.statustext(int(sev), text)
+        if v.reached:
+            for seq in v.drain_reached():
+                self.broadcast(self.d.MAVLink_mission_item_reached_message(seq))
+                self.broadcast(self.telemetry.mission_current())
+
+    def _for_me(self, m: Any) -> bool:
+        ts = getattr(m, "target_system", 0)
+        if ts not in (0, self.sysid):
+            return False
+        tc = getattr(m, "target_component", 0)
+        return tc in (0, 1) or m.get_type() in ("PING", "TIMESYNC")
+
+    # ---- helpers for the services -----------------------------------------------------------------
+    def broadcast(self, msg: Any) -> None:
+        for ch in self.channels:
+            ch.send(msg)
+
+    def statustext(self, severity: int, text: str, throttle_s: float = 0.0) -> None:
+        if throttle_s:
+            t = self.vehicle.t
+            if t - self._throttle.get(text, -math.inf) < throttle_s:
+                return
+            self._throttle[text] = t
+        log.info("statustext: %s", text)
+        self.broadcast(self.d.MAVLink_statustext_message(severity, text.encode()[:50], 0, 0))
+
+    def after_ack(self, ch: Channel, msg: Any) -> None:
+        """Queue a message to go out right after the COMMAND_ACK being prepared."""
+        self._after.append((ch, msg))
+
+    def flush_after_ack(self, ch: Channel) -> None:
+        for c, m in self._after:
+            c.send(m)
+        self._after.clear()
+
+    # ---- handlers ---------------------------------------------------------------------------------
+    def _heartbeat(self, ch: Channel, m: Any) -> None:
+        if m.type == MAV_TYPE_GCS:
+            self.vehicle.gcs_heartbeat()
+
+    def _set_mode(self, ch: Channel, m: Any) -> None:
+        cm = m.custom_mode
+        reply = commands.set_mode(self, m.base_mode, (cm >> 16) & 0xFF, (cm >> 24) & 0xFF)
+        if reply.text:
+            self.statustext(int(Severity.WARNING), reply.text)
+
+    def _setpoint_local(self, ch: Channel, m: Any) -> None:
+        self._setpoint(offboard.decode_local(m, self.vehicle.plant.x))
+
+    def _setpoint_global(self, ch: Channel, m: Any) -> None:
+        self._setpoint(offboard.decode_global(m, self.geo))
+
+    def _setpoint(self, target: Any) -> None:
+        if isinstance(target, str):
+            self.statustext(int(Severity.WARNING), f"Setpoint ignored: {target}", throttle_s=1.0)
+            return
+        self.vehicle.offboard_setpoint(target)  # refusals come back as (throttled) notices
+
+    def _timesync(self, ch: Channel, m: Any) -> None:
+        if m.tc1 == 0:
+            ch.send(self.d.MAVLink_timesync_message(round(self.vehicle.t * 1e9), m.ts1))
+
+    def _ping(self, ch: Channel, m: Any) -> None:
+        if m.target_system == 0:
+            ch.send(self.d.MAVLink_ping_message(m.time_usec, m.seq, m.get_srcSystem(), m.get_srcComponent()))
+
+    def _ftp(self, ch: Channel, m: Any) -> None:
+        """MAVFTP is not offered: NAK every request with FileNotFound (MAVProxy then lists parameters)."""
+        p = bytes(m.payload)
+        seq = int.from_bytes(p[0:2], "little")
+        session, opcode = p[2], p[3]
+        reply = bytearray(251)
+        reply[0:2] = ((seq + 1) & 0xFFFF).to_bytes(2, "little")
+        reply[2], reply[3], reply[4], reply[5] = session, FTP_NAK, 1, opcode
+        reply[12] = FTP_FILE_NOT_FOUND
+        ch.send(
+            self.d.MAVLink_file_transfer_protocol_message(
+                0, m.get_srcSystem(), m.get_srcComponent(), list(reply)
+            )
+        )
+
+
+def _name(param_id: Any) -> str:
+    if isinstance(param_id, bytes):
+        param_id = param_id.decode("ascii", "replace")
+    return param_id.split("\0", 1)[0]

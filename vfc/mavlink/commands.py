@@ -1,0 +1,275 @@
+"""The command protocol (COMMAND_LONG and COMMAND_INT): one COMMAND_ACK per command, resends answered
+from a cache without acting twice, unknown commands UNSUPPORTED, NaN where a number is needed DENIED.
+
+Disturbances (same names and units as the config's [scenario], frames as MAVLink's):
+- MAV_CMD_USER_1 (31010): force pulse: param1..3 north, east, down force (N), param4 duration (s).
+- MAV_CMD_USER_2 (31011): body torque pulse: param1..3 about body x forward, y right, z down (N m),
+  param4 duration (s).
+- MAV_CMD_USER_3 (31012): rotor torque d_i: param1..4 on rotors 1..4 (N m), param5 duration (s, 0 steady).
+- MAV_CMD_INJECT_FAILURE (420): param1 101 (motor), param2 0 ok / 1 off, param3 motor 1..4 (0 all).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from vfc.mavlink.convert import mode_from_px4, yaw_ned_to_enu
+from vfc.vehicle import Mode, Reply, Result
+
+# An accepted command repeated by its sender within this (sim) time of its last copy is a resend.
+DEDUP_S = 0.75
+INT32_MAX = 0x7FFFFFFF
+
+ARM_DISARM, TAKEOFF, LAND, RTL, SET_MODE, REPOSITION, CHANGE_SPEED = 400, 22, 21, 20, 176, 192, 178
+MISSION_START, GET_HOME, GET_INTERVAL, SET_INTERVAL, REQUEST_MESSAGE, REQUEST_CAPS = (
+    300,
+    410,
+    510,
+    511,
+    512,
+    520,
+)
+USER_1, USER_2, USER_3, INJECT_FAILURE = 31010, 31011, 31012, 420
+FORCE_DISARM, FORCE_ARM = 21196.0, 2989.0
+FAILURE_UNIT_MOTOR = 101
+
+MAV_RESULT = {
+    Result.ACCEPTED: 0,
+    Result.TEMPORARILY_REJECTED: 1,
+    Result.DENIED: 2,
+    Result.UNSUPPORTED: 3,
+    Result.FAILED: 4,
+}
+
+
+@dataclass(frozen=True, slots=True)
+class Cmd:
+    """A command as numbers: p1..p7 with p5, p6 as latitude/longitude degrees for COMMAND_INT's x, y."""
+
+    command: int
+    p: tuple[float, float, float, float, float, float, float]
+    frame: int  # COMMAND_INT's frame; COMMAND_LONG: 0 (global, AMSL)
+    src: tuple[int, int]
+
+    @classmethod
+    def from_msg(cls, msg: Any) -> Cmd:
+        src = (msg.get_srcSystem(), msg.get_srcComponent())
+        if msg.get_type() == "COMMAND_INT":
+            x = math.nan if msg.x == INT32_MAX else msg.x * 1e-7
+            y = math.nan if msg.y == INT32_MAX else msg.y * 1e-7
+            p = (msg.param1, msg.param2, msg.param3, msg.param4, x, y, msg.z)
+            return cls(msg.command, p, msg.frame, src)
+        p = (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7)
+        return cls(msg.command, p, 0, src)
+
+
+def _numbers(cmd: Cmd, *idx: int) -> bool:
+    return all(math.isfinite(cmd.p[i - 1]) for i in idx)
+
+
+def _nan_denied(*idx: int) -> Callable:
+    """Decorator: DENIED when any of params idx (1-based) is not a finite number."""
+
+    def wrap(fn: Callable) -> Callable:
+        def run(ap: Any, ch: Any, cmd: Cmd) -> Reply:
+            if not _numbers(cmd, *idx):
+                return Reply(Result.DENIED, f"Command {cmd.command}: param {idx} must be numbers")
+            return fn(ap, ch, cmd)
+
+        return run
+
+    return wrap
+
+
+@_nan_denied(1, 2)
+def _arm(ap: Any, ch: Any, cmd: Cmd) -> Reply:
+    v = ap.vehicle
+    if cmd.p[0] >= 0.5:
+        return v.arm(force=cmd.p[1] == FORCE_ARM)
+    return v.disarm(force=cmd.p[1] == FORCE_DISARM)
+
+
+def _alt_local(ap: Any, cmd: Cmd, value: float) -> float | None:
+    """Altitude param -> height above home: AMSL (PX4; COMMAND_INT frame 0/5) or relative (frame 3/6)."""
+    if not math.isfinite(value):
+        return None
+    return value if cmd.frame in (3, 6, 10, 11) else value - ap.geo.alt0
+
+
+def _takeoff(ap: Any, ch: Any, cmd: Cmd) -> Reply:
+    if math.isinf(cmd.p[6]):
+        return Reply(Result.DENIED, "Takeoff denied: altitude not finite")
+    return ap.vehicle.takeoff(_alt_local(ap, cmd, cmd.p[6]))
+
+
+def _land(ap: Any, ch: Any, cmd: Cmd) -> Reply:
+    return ap.vehicle.land()
+
+
+def _rtl(ap: Any, ch: Any, cmd: Cmd) -> Reply:
+    return ap.vehicle.rtl()
+
+
+@_nan_denied(1, 2, 3)
+def _set_mode(ap: Any, ch: Any, cmd: Cmd) -> Reply:
+    return set_mode(ap, int(cmd.p[0]), int(cmd.p[1]), int(cmd.p[2]))
+
+
+def set_mode(ap: Any, base: int, main: int, sub: int) -> Reply:
+    if not base & 1:
+        return Reply(Result.DENIED, "Mode denied: only PX4 custom modes")
+    mode = mode_from_px4(main, sub)
+    if mode is None:
+        return Reply(Result.DENIED, f"Mode {main}.{sub} not available (no RC: no manual modes)")
+    return ap.vehicle.set_mode(mode)
+
+
+def _reposition(ap: Any, ch: Any, cmd: Cmd) -> Reply:
+    p = cmd.p
+    if any(math.isinf(v) for v in p):
+        return Reply(Result.DENIED, "Reposition denied: infinite parameter")
+    xy = ap.geo.to_local(p[4], p[5]) if math.isfinite(p[4]) and math.isfinite(p[5]) else None
+    yaw = yaw_ned_to_enu(math.radians(p[3])) if math.isfinite(p[3]) else None
+    if math.isfinite(p[0]) and p[0] > 0.0:
+        ap.vehicle.set_speed(p[0])
+    return ap.vehicle.reposition(xy, _alt_local(ap, cmd, p[6]), yaw)
+
+
+@_nan_denied(2)
+def _change_speed(ap: Any, ch: Any, cmd: Cmd) -> Reply:
+    if cmd.p[1] < 0.0:
+        return Reply(Result.ACCEPTED)  # -1: no change
+    return ap.vehicle.set_speed(cmd.p[1])
+
+
+def _mission_start(ap: Any, ch: Any, cmd: Cmd) -> Reply:
+    first = int(cmd.p[0]) if math.isfinite(cmd.p[0]) and cmd.p[0] >= 0 else 0
+    return ap.vehicle.mission_start(first)
+
+
+def _get_home(ap: Any, ch: Any, cmd: Cmd) -> Reply:
+    ap.after_ack(ch, ap.telemetry.home_position())
+    return Reply(Result.ACCEPTED)
+
+
+@_nan_denied(1, 2)
+def _set_interval(ap: Any, ch: Any, cmd: Cmd) -> Reply:
+    msgid, us = int(cmd.p[0]), cmd.p[1]
+    interval = None if us == 0 else (-1.0 if us < 0 else us * 1e-6)
+    if not ap.scheduler.set_interval(ch, msgid, interval, ap.vehicle.k):
+        return Reply(Result.DENIED, f"Message {msgid}: not a stream vfc sends")
+    return Reply(Result.ACCEPTED)
+
+
+@_nan_denied(1)
+def _get_interval(ap: Any, ch: Any, cmd: Cmd) -> Reply:
+    msgid = int(cmd.p[0])
+    if msgid not in ap.telemetry.builders:
+        return Reply(Result.DENIED, f"Message {msgid}: not a stream vfc sends")
+    s = ap.scheduler.interval_s(ch, msgid)
+    ap.after_ack(ch, ap.d.MAVLink_message_interval_message(msgid, round(s * 1e6) if s > 0 else -1))
+    return Reply(Result.ACCEPTED)
+
+
+@_nan_denied(1)
+def _request_message(ap: Any, ch: Any, cmd: Cmd) -> Reply:
+    msg = ap.telemetry.build(int(cmd.p[0]))
+    if msg is None:
+        return Reply(Result.DENIED, f"Message {int(cmd.p[0])}: vfc does not send it")
+    ap.after_ack(ch, msg)
+    return Reply(Result.ACCEPTED)
+
+
+def _request_caps(ap: Any, ch: Any, cmd: Cmd) -> Reply:
+    ap.after_ack(ch, ap.telemetry.autopilot_version())
+    return Reply(Result.ACCEPTED)
+
+
+@_nan_denied(1, 2, 3, 4)
+def _user_force(ap: Any, ch: Any, cmd: Cmd) -> Reply:
+    n, e, d, dur = cmd.p[:4]
+    return ap.vehicle.force_pulse((e, n, -d), dur)
+
+
+@_nan_denied(1, 2, 3, 4)
+def _user_torque(ap: Any, ch: Any, cmd: Cmd) -> Reply:
+    tx, ty, tz, dur = cmd.p[:4]
+    return ap.vehicle.torque_pulse((tx, -ty, -tz), dur)
+
+
+@_nan_denied(1, 2, 3, 4, 5)
+def _user_rotor(ap: Any, ch: Any, cmd: Cmd) -> Reply:
+    return ap.vehicle.rotor_torque(cmd.p[:4], cmd.p[4])
+
+
+@_nan_denied(1, 2, 3)
+def _inject_failure(ap: Any, ch: Any, cmd: Cmd) -> Reply:
+    unit, kind, inst = (int(v) for v in cmd.p[:3])
+    if unit != FAILURE_UNIT_MOTOR:
+        return Reply(Result.UNSUPPORTED, f"Failure unit {unit}: only motors (101)")
+    if kind not in (0, 1):
+        return Reply(Result.UNSUPPORTED, f"Failure type {kind}: only 0 (ok) and 1 (off)")
+    return ap.vehicle.fail_motor(inst, kind == 1)
+
+
+HANDLERS: dict[int, Callable[[Any, Any, Cmd], Reply]] = {
+    ARM_DISARM: _arm,
+    TAKEOFF: _takeoff,
+    LAND: _land,
+    RTL: _rtl,
+    SET_MODE: _set_mode,
+    REPOSITION: _reposition,
+    CHANGE_SPEED: _change_speed,
+    MISSION_START: _mission_start,
+    GET_HOME: _get_home,
+    GET_INTERVAL: _get_interval,
+    SET_INTERVAL: _set_interval,
+    REQUEST_MESSAGE: _request_message,
+    REQUEST_CAPS: _request_caps,
+    USER_1: _user_force,
+    USER_2: _user_torque,
+    USER_3: _user_rotor,
+    INJECT_FAILURE: _inject_failure,
+}
+
+
+class CommandService:
+    """Runs commands once and answers every copy with one COMMAND_ACK."""
+
+    def __init__(self, ap: Any) -> None:
+        self.ap = ap
+        self._last: dict[tuple[int, int, int], tuple[int, bytes, float, int]] = {}
+
+    def handle(self, ch: Any, msg: Any) -> None:
+        cmd = Cmd.from_msg(msg)
+        key = (ch.index, *cmd.src)
+        sig = repr((cmd.p, cmd.frame)).encode()
+        t = self.ap.vehicle.t
+        last = self._last.get(key)
+        if last is not None and last[0] == cmd.command and last[1] == sig and t - last[2] <= DEDUP_S:
+            self._last[key] = (cmd.command, sig, t, last[3])
+            self._ack(ch, cmd, last[3])  # a resend of an accepted command: same answer, no second action
+            return
+        handler = HANDLERS.get(cmd.command)
+        if handler is None:
+            reply = Reply(Result.UNSUPPORTED)
+        else:
+            reply = handler(self.ap, ch, cmd)
+        result = MAV_RESULT[reply.result]
+        if reply.ok:
+            self._last[key] = (cmd.command, sig, t, result)
+        else:
+            self._last.pop(key, None)  # a refusal did nothing: a retry is judged afresh
+        self._ack(ch, cmd, result)
+        if reply.text:
+            self.ap.statustext(4 if reply.result is not Result.ACCEPTED else 6, reply.text)
+        self.ap.flush_after_ack(ch)
+
+    def _ack(self, ch: Any, cmd: Cmd, result: int) -> None:
+        ch.send(self.ap.d.MAVLink_command_ack_message(cmd.command, result, 0, 0, cmd.src[0], cmd.src[1]))
+
+
+__all__ = ["HANDLERS", "CommandService", "Mode", "set_mode"]

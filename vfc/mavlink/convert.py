@@ -1,0 +1,118 @@
+"""The only place frames and encodings change: ENU/FLU <-> NED/FRD, local <-> geodetic (degE7, mm),
+PX4 custom modes, bytewise parameter values.
+
+World: ENU (x east, y north, z up) inside, NED (north, east, down) on the wire: N = y, E = x, D = -z.
+Body: FLU inside, FRD on the wire: roll stays, pitch -> -pitch, yaw_ned = pi/2 - yaw_enu; rates (p, -q, -r).
+Geodetic: a local tangent plane at home (equirectangular, fine over a few km).
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+
+from vfc.vehicle import Landed, Mode
+
+EARTH_R_M = 6378137.0
+HALF_PI = 0.5 * math.pi
+
+# PX4 custom_mode = main << 16 | sub << 24
+PX4_MAIN_AUTO = 4
+PX4_MAIN_OFFBOARD = 6
+_PX4_SUB = {Mode.TAKEOFF: 2, Mode.HOLD: 3, Mode.MISSION: 4, Mode.RTL: 5, Mode.LAND: 6}
+_SUB_MODE = {v: k for k, v in _PX4_SUB.items()}
+LANDED_STATE = {Landed.ON_GROUND: 1, Landed.IN_AIR: 2, Landed.TAKEOFF: 3, Landed.LANDING: 4}
+
+
+def px4_custom_mode(mode: Mode) -> int:
+    if mode is Mode.OFFBOARD:
+        return PX4_MAIN_OFFBOARD << 16
+    return PX4_MAIN_AUTO << 16 | _PX4_SUB[mode] << 24
+
+
+def mode_from_px4(main: int, sub: int) -> Mode | None:
+    """The Mode for PX4's (main, sub) mode, None if vfc has no such mode."""
+    if main == PX4_MAIN_OFFBOARD:
+        return Mode.OFFBOARD
+    if main == PX4_MAIN_AUTO:
+        return _SUB_MODE.get(sub, Mode.HOLD if sub == 0 else None)
+    return None
+
+
+def wrap_pi(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def yaw_enu_to_ned(yaw_enu: float) -> float:
+    return wrap_pi(HALF_PI - yaw_enu)
+
+
+def yaw_ned_to_enu(yaw_ned: float) -> float:
+    return wrap_pi(HALF_PI - yaw_ned)
+
+
+def vec_ned_to_enu(n: float, e: float, d: float) -> tuple[float, float, float]:
+    return (e, n, -d)
+
+
+def euler_ned(roll: float, pitch: float, yaw_enu: float) -> tuple[float, float, float]:
+    """ZYX Euler angles of body FRD in NED from those of body FLU in ENU."""
+    return roll, -pitch, yaw_enu_to_ned(yaw_enu)
+
+
+def quaternion(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
+    """(w, x, y, z) of ZYX Euler angles."""
+    cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
+    cp, sp = math.cos(0.5 * pitch), math.sin(0.5 * pitch)
+    cy, sy = math.cos(0.5 * yaw), math.sin(0.5 * yaw)
+    return (
+        cr * cp * cy + sr * sp * sy,
+        sr * cp * cy - cr * sp * sy,
+        cr * sp * cy + sr * cp * sy,
+        cr * cp * sy - sr * sp * cy,
+    )
+
+
+class Geo:
+    """Local ENU metres about home <-> latitude/longitude degrees and altitude AMSL metres."""
+
+    def __init__(self, lat_deg: float, lon_deg: float, alt_m: float) -> None:
+        self.lat0, self.lon0, self.alt0 = lat_deg, lon_deg, alt_m
+        self._m_per_deg_lat = EARTH_R_M * math.pi / 180.0
+        self._m_per_deg_lon = self._m_per_deg_lat * math.cos(math.radians(lat_deg))
+
+    def to_global(self, x_east: float, y_north: float) -> tuple[float, float]:
+        return (self.lat0 + y_north / self._m_per_deg_lat, self.lon0 + x_east / self._m_per_deg_lon)
+
+    def to_local(self, lat_deg: float, lon_deg: float) -> tuple[float, float]:
+        """(x east, y north) in metres."""
+        return ((lon_deg - self.lon0) * self._m_per_deg_lon, (lat_deg - self.lat0) * self._m_per_deg_lat)
+
+    def e7(self, x_east: float, y_north: float) -> tuple[int, int]:
+        lat, lon = self.to_global(x_east, y_north)
+        return round(lat * 1e7), round(lon * 1e7)
+
+
+_F = struct.Struct("<f")
+_I = struct.Struct("<i")
+
+
+def int_as_float(n: int) -> float:
+    """PARAM_ENCODE_BYTEWISE: the int32's bytes read as a float32."""
+    return _F.unpack(_I.pack(n))[0]
+
+
+def float_as_int(v: float) -> int:
+    return _I.unpack(_F.pack(v))[0]
+
+
+def shortest_float32(v: float) -> float:
+    """The shortest decimal that is the same float32 (0.652 stays 0.652, not 0.6520000100135803)."""
+    if not math.isfinite(v):
+        return v
+    target = _F.pack(v)
+    for digits in range(6, 10):
+        c = float(f"{v:.{digits}g}")
+        if _F.pack(c) == target:
+            return c
+    return v

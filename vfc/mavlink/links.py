@@ -1,0 +1,153 @@
+"""Links: byte transports (UDP in our own non-blocking sockets; anything else through mavutil) and the
+per-link MAVLink codec with its own sequence numbers and stream rates.
+
+`udpout:HOST:PORT` sends to HOST:PORT until someone talks to it, then replies to whoever talks (as PX4
+SITL); it hears packets from any address and port. `udpin:HOST:PORT` (or `udp:`) listens and replies to
+whoever talks. Other pymavlink connection strings (tcp:, tcpin:, serial devices) go through mavutil.
+"""
+
+from __future__ import annotations
+
+import socket
+from typing import Any
+
+from vfc.errors import VfcError
+
+MAX_PEERS = 4  # a link replies to at most this many distinct talkers (the most recent)
+_READ_BURST = 64  # datagrams read per poll at most, so a flood cannot stall the loop
+
+
+class UdpLink:
+    """A non-blocking UDP socket that replies to whoever talks to it."""
+
+    def __init__(self, url: str, mode: str, host: str, port: int) -> None:
+        self.url = url
+        self.mode = mode
+        self._addr = (host, port)
+        self.peers: list[tuple[str, int]] = []
+        self.sock: socket.socket | None = None
+        self.errors = 0
+
+    def open(self) -> None:
+        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        if self.mode == "udpin":
+            s.bind(self._addr)
+        else:
+            s.bind(("0.0.0.0", 0))
+            self.peers = [self._addr]
+        s.setblocking(False)
+        self.sock = s
+
+    @property
+    def local_port(self) -> int:
+        return self.sock.getsockname()[1] if self.sock else 0
+
+    def read(self) -> list[bytes]:
+        out: list[bytes] = []
+        s = self.sock
+        if s is None:
+            return out
+        for _ in range(_READ_BURST):
+            try:
+                data, addr = s.recvfrom(65535)
+            except (BlockingIOError, InterruptedError):
+                break
+            except OSError:  # e.g. ICMP port unreachable from an earlier send
+                self.errors += 1
+                continue
+            out.append(data)
+            self._heard(addr)
+        return out
+
+    def _heard(self, addr: tuple[str, int]) -> None:
+        peers = self.peers
+        if peers and peers[0] == addr:
+            return
+        if self.mode == "udpout" and peers == [self._addr] and addr != self._addr:
+            peers.clear()  # someone talks: reply to them instead of the configured address
+        if addr in peers:
+            peers.remove(addr)
+        peers.insert(0, addr)
+        del peers[MAX_PEERS:]
+
+    def write(self, buf: bytes) -> None:
+        s = self.sock
+        if s is None:
+            return
+        for p in self.peers:
+            try:
+                s.sendto(buf, p)
+            except OSError:  # nobody listening, buffer full: the packet is lost, the vehicle goes on
+                self.errors += 1
+
+    def close(self) -> None:
+        if self.sock is not None:
+            self.sock.close()
+            self.sock = None
+
+
+class MavutilLink:
+    """Any other pymavlink connection string, through mavutil's byte-level read/write."""
+
+    def __init__(self, url: str) -> None:
+        self.url = url
+        self.conn: Any = None
+        self.errors = 0
+
+    def open(self) -> None:
+        from vfc.mavlink import pymav
+
+        try:
+            self.conn = pymav.mavutil().mavlink_connection(self.url, autoreconnect=True)
+        except Exception as exc:  # mavutil raises whatever the transport raises
+            raise VfcError(f"link {self.url!r}: {exc}") from None
+
+    def read(self) -> list[bytes]:
+        try:
+            data = self.conn.recv(65535)
+        except OSError:
+            self.errors += 1
+            return []
+        return [data] if data else []
+
+    def write(self, buf: bytes) -> None:
+        try:
+            self.conn.write(buf)
+        except OSError:
+            self.errors += 1
+
+    def close(self) -> None:
+        if self.conn is not None:
+            self.conn.close()
+            self.conn = None
+
+
+def open_link(url: str) -> UdpLink | MavutilLink:
+    """A link for a connection string (not yet opened)."""
+    kind, _, rest = url.partition(":")
+    if kind in ("udpout", "udpin", "udp"):
+        host, _, port = rest.rpartition(":")
+        if not host or not port.isdigit() or not 0 < int(port) < 65536:
+            raise VfcError(f"link {url!r}: expected {kind}:HOST:PORT")
+        return UdpLink(url, "udpout" if kind == "udpout" else "udpin", host, int(port))
+    if not rest and "/" not in url and not url.upper().startswith("COM"):
+        raise VfcError(f"link {url!r}: not a pymavlink connection string (udpout:HOST:PORT, tcp:...)")
+    return MavutilLink(url)
+
+
+class Channel:
+    """One link with its MAVLink codec (own sequence numbers), its stream dividers and when each is due."""
+
+    def __init__(self, index: int, link: UdpLink | MavutilLink, dialect: Any, sysid: int) -> None:
+        self.index = index
+        self.link = link
+        self.mav = dialect.MAVLink(link, srcSystem=sysid, srcComponent=1)
+        self.mav.robust_parsing = True
+        self.dividers: dict[int, int] = {}  # message id -> base ticks between sends (0: off)
+        self.due: dict[int, int] = {}  # message id -> tick at which it is next sent
+        self.rx = 0
+        self.bad = 0
+
+    def send(self, msg: Any) -> None:
+        self.mav.send(msg)

@@ -1,0 +1,92 @@
+"""Offboard setpoints: SET_POSITION_TARGET_LOCAL_NED (frames LOCAL_NED, LOCAL_OFFSET_NED, BODY_NED,
+BODY_OFFSET_NED) and SET_POSITION_TARGET_GLOBAL_INT decoded into the vehicle's OffboardTarget (ENU, SI).
+
+type_mask bits set mean "ignore": position 0x7, velocity 0x38, acceleration 0x1C0 (0x200 force is read
+as acceleration), yaw 0x400, yaw rate 0x800. A group counts when all three of its bits are clear; a
+partly masked group is refused.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from vfc.mavlink.convert import Geo, vec_ned_to_enu, yaw_enu_to_ned, yaw_ned_to_enu
+from vfc.vehicle import MAX_YAW_RAD, OffboardTarget
+
+POS, VEL, ACC, YAW, YAW_RATE = 0x7, 0x38, 0x1C0, 0x400, 0x800
+LOCAL_NED, LOCAL_OFFSET_NED, BODY_NED, BODY_OFFSET_NED = 1, 7, 8, 9
+GLOBAL_INT, GLOBAL_RELATIVE_ALT_INT, GLOBAL_TERRAIN_ALT_INT = 5, 6, 11
+
+
+def _group(mask: int, bits: int) -> bool | None:
+    """True: used, False: ignored, None: partly masked (refused)."""
+    m = mask & bits
+    return True if m == 0 else False if m == bits else None
+
+
+def _rot(yaw_ned: float, f: float, r: float) -> tuple[float, float]:
+    c, s = math.cos(yaw_ned), math.sin(yaw_ned)
+    return f * c - r * s, f * s + r * c
+
+
+def decode_local(msg: Any, x: tuple[float, ...]) -> OffboardTarget | str:
+    """The target of a SET_POSITION_TARGET_LOCAL_NED, or why it is refused; x: the vehicle state."""
+    frame, mask = msg.coordinate_frame, msg.type_mask
+    if frame not in (LOCAL_NED, LOCAL_OFFSET_NED, BODY_NED, BODY_OFFSET_NED):
+        return f"frame {frame} not supported"
+    groups = [_group(mask, b) for b in (POS, VEL, ACC)]
+    if None in groups:
+        return f"type_mask {mask:#06x}: partly masked position/velocity/acceleration"
+    use_pos, use_vel, use_acc = groups
+    yaw_now = yaw_enu_to_ned(x[8])
+    body = frame in (BODY_NED, BODY_OFFSET_NED)
+    pos = vel = acc = None
+    if use_pos:
+        n, e, d = msg.x, msg.y, msg.z
+        if frame == BODY_OFFSET_NED:
+            n, e = _rot(yaw_now, n, e)
+        if frame in (LOCAL_OFFSET_NED, BODY_OFFSET_NED):
+            n, e, d = n + x[1], e + x[0], d - x[2]
+        pos = vec_ned_to_enu(n, e, d)
+    if use_vel:
+        n, e = _rot(yaw_now, msg.vx, msg.vy) if body else (msg.vx, msg.vy)
+        vel = vec_ned_to_enu(n, e, msg.vz)
+    if use_acc:
+        n, e = _rot(yaw_now, msg.afx, msg.afy) if body else (msg.afx, msg.afy)
+        acc = vec_ned_to_enu(n, e, msg.afz)
+    return _finish(pos, vel, acc, mask, msg.yaw, msg.yaw_rate)
+
+
+def decode_global(msg: Any, geo: Geo) -> OffboardTarget | str:
+    frame, mask = msg.coordinate_frame, msg.type_mask
+    if frame not in (GLOBAL_INT, GLOBAL_RELATIVE_ALT_INT, GLOBAL_TERRAIN_ALT_INT):
+        return f"frame {frame} not supported"
+    groups = [_group(mask, b) for b in (POS, VEL, ACC)]
+    if None in groups:
+        return f"type_mask {mask:#06x}: partly masked position/velocity/acceleration"
+    pos = vel = acc = None
+    if groups[0]:
+        xe, yn = geo.to_local(msg.lat_int * 1e-7, msg.lon_int * 1e-7)
+        z = msg.alt - geo.alt0 if frame == GLOBAL_INT else msg.alt
+        pos = (xe, yn, z)
+    if groups[1]:
+        vel = vec_ned_to_enu(msg.vx, msg.vy, msg.vz)
+    if groups[2]:
+        acc = vec_ned_to_enu(msg.afx, msg.afy, msg.afz)
+    return _finish(pos, vel, acc, mask, msg.yaw, msg.yaw_rate)
+
+
+def _finish(pos, vel, acc, mask: int, yaw: float, yaw_rate: float) -> OffboardTarget | str:
+    use_yaw, use_rate = not mask & YAW, not mask & YAW_RATE
+    if pos is None and vel is None and acc is None:
+        return f"type_mask {mask:#06x}: no position, velocity or acceleration"
+    if use_yaw and not (math.isfinite(yaw) and abs(yaw) <= MAX_YAW_RAD):
+        return f"yaw {yaw!r}: not finite or absurd"
+    return OffboardTarget(
+        pos,
+        vel,
+        acc,
+        yaw_ned_to_enu(yaw) if use_yaw else None,
+        -yaw_rate if (use_rate and not use_yaw) else None,
+    )

@@ -1,0 +1,116 @@
+"""The parameter protocol over the whole parameter table (vfc.config.PARAMS), live.
+
+Floats are REAL32; ints, bools and string choices are INT32 (a choice as its index), encoded bytewise.
+The index of a parameter is its row in the table, so a read by name reports the same index as the list.
+A PARAM_SET is validated like a config file and applied to the vehicle from its next tick; a refused value
+(out of range, NaN, wrong type) is answered with the old value and a STATUSTEXT.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from typing import Any
+
+from vfc import config
+from vfc.errors import ConfigError
+from vfc.mavlink.convert import float_as_int, int_as_float, shortest_float32
+
+REAL32 = 9
+INT32 = 6
+_INT_TYPES = {1: "<B", 2: "<b", 3: "<H", 4: "<h", 5: "<I", 6: "<i"}
+SEND_PER_POLL = 20  # PARAM_VALUEs of a list request sent per poll (spreads the burst)
+
+
+def wire_value(spec: config.ParamSpec, value: Any) -> tuple[float, int]:
+    """(param_value as sent, param_type) for a config value."""
+    if spec.type is float:
+        return float(value), REAL32
+    if spec.type is str:
+        n = spec.choices.index(value) if spec.choices else 0
+    else:
+        n = int(value)
+    return int_as_float(n), INT32
+
+
+def from_wire(spec: config.ParamSpec, value: float, ptype: int) -> Any:
+    """The config value a PARAM_SET asks for (raises ValueError when it cannot be one)."""
+    if ptype in _INT_TYPES:
+        n: float = float_as_int(value) if ptype in (5, 6) else _small_int(value, ptype)
+    elif ptype in (9, 10):
+        n = value
+    else:
+        raise ValueError(f"parameter type {ptype} not supported")
+    if not math.isfinite(n):
+        raise ValueError(f"got {n!r}: not a number")
+    if spec.type is float:
+        return shortest_float32(float(n)) if ptype in (9, 10) else float(n)
+    if not float(n).is_integer():
+        raise ValueError(f"got {n!r}; allowed: {spec.allowed()}")
+    n = int(n)
+    if spec.type is bool:
+        if n not in (0, 1):
+            raise ValueError(f"got {n}; allowed: 0 or 1")
+        return bool(n)
+    if spec.type is str:
+        if not spec.choices or not 0 <= n < len(spec.choices):
+            raise ValueError(f"got {n}; allowed: index 0..{len(spec.choices or ()) - 1} of {spec.allowed()}")
+        return spec.choices[n]
+    return n
+
+
+def _small_int(value: float, ptype: int) -> int:
+    import struct
+
+    raw = struct.pack("<f", value)
+    fmt = _INT_TYPES[ptype]
+    return struct.unpack(fmt, raw[: struct.calcsize(fmt)])[0]
+
+
+class ParamService:
+    """PARAM_REQUEST_LIST / PARAM_REQUEST_READ / PARAM_SET against the vehicle's live config."""
+
+    def __init__(self, ap: Any) -> None:
+        self.ap = ap
+        self.specs = config.PARAMS
+        self.index = {p.name: i for i, p in enumerate(self.specs)}
+        self._queue: deque[tuple[Any, int]] = deque()
+
+    def value_msg(self, i: int) -> Any:
+        spec = self.specs[i]
+        val, ptype = wire_value(spec, config.get_value(self.ap.vehicle.cfg, spec))
+        return self.ap.d.MAVLink_param_value_message(spec.name.encode(), val, ptype, len(self.specs), i)
+
+    def request_list(self, ch: Any) -> None:
+        self._queue = deque((c, i) for c, i in self._queue if c is not ch)
+        self._queue.extend((ch, i) for i in range(len(self.specs)))
+
+    def pump(self) -> None:
+        for _ in range(min(SEND_PER_POLL, len(self._queue))):
+            ch, i = self._queue.popleft()
+            ch.send(self.value_msg(i))
+
+    def request_read(self, ch: Any, name: str, index: int) -> None:
+        i = index if index >= 0 else self.index.get(name, -1)
+        if 0 <= i < len(self.specs):
+            ch.send(self.value_msg(i))
+        else:
+            self.ap.statustext(4, f"Param {name or index}: no such parameter")
+
+    def set(self, ch: Any, name: str, value: float, ptype: int) -> None:
+        i = self.index.get(name)
+        if i is None:
+            self.ap.statustext(4, f"Param {name}: no such parameter")
+            return
+        spec = self.specs[i]
+        v = self.ap.vehicle
+        try:
+            new = config.with_value(v.cfg, name, from_wire(spec, value, ptype))
+        except (ConfigError, ValueError) as exc:
+            msg = exc.message if isinstance(exc, ConfigError) else str(exc)
+            self.ap.statustext(4, f"{name} refused: {msg}")
+        else:
+            reply = v.set_config(new)
+            if not reply.ok:
+                self.ap.statustext(4, f"{name} refused: {reply.text}")
+        self.ap.broadcast(self.value_msg(i))

@@ -1,0 +1,350 @@
+"""Telemetry: each stream's message built from the vehicle's state (SI, ENU) into MAVLink units and
+frames, its default rate, and the scheduler that sends what is due on each channel (integer dividers of
+the base tick, so rates hold in simulated time at any speed).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+from vfc.mavlink.convert import LANDED_STATE, Geo, euler_ned, px4_custom_mode, quaternion, yaw_enu_to_ned
+from vfc.vehicle import Mode, Motors, Vehicle
+
+BATTERY_V = 16.2  # the simulated battery is ideal: full and at this voltage
+SENSORS = (
+    1
+    | 2
+    | 4
+    | 8
+    | 32  # gyro, accel, mag, baro, GPS
+    | 1024
+    | 2048
+    | 4096
+    | 8192
+    | 16384
+    | 32768  # rate, attitude, yaw, altitude, xy control, motors
+    | 0x200000
+    | 0x2000000  # AHRS, battery
+)
+PREARM_CHECK = 0x10000000
+MOTOR_OUTPUTS = 32768
+
+# Message id -> default rate (Hz); SET_MESSAGE_INTERVAL changes them per link.
+DEFAULT_HZ: dict[int, float] = {
+    0: 1.0,  # HEARTBEAT
+    1: 1.0,  # SYS_STATUS
+    2: 1.0,  # SYSTEM_TIME
+    24: 5.0,  # GPS_RAW_INT
+    30: 50.0,  # ATTITUDE
+    31: 10.0,  # ATTITUDE_QUATERNION
+    32: 30.0,  # LOCAL_POSITION_NED
+    33: 10.0,  # GLOBAL_POSITION_INT
+    42: 1.0,  # MISSION_CURRENT
+    74: 4.0,  # VFR_HUD
+    141: 10.0,  # ALTITUDE
+    147: 0.5,  # BATTERY_STATUS
+    242: 0.5,  # HOME_POSITION
+    245: 1.0,  # EXTENDED_SYS_STATE
+    375: 10.0,  # ACTUATOR_OUTPUT_STATUS: rotor speeds (rad/s) and motor torques (N m)
+}
+
+
+class Telemetry:
+    """Builds stream messages from a vehicle; `build(msgid)` returns a pymavlink message or None."""
+
+    def __init__(self, dialect: Any, vehicle: Vehicle, geo: Geo, boot_unix_us: int) -> None:
+        self.d = dialect
+        self.v = vehicle
+        self.geo = geo
+        self.boot_unix_us = boot_unix_us
+        self.builders: dict[int, Callable[[], Any]] = {
+            0: self.heartbeat,
+            1: self.sys_status,
+            2: self.system_time,
+            24: self.gps_raw_int,
+            30: self.attitude,
+            31: self.attitude_quaternion,
+            32: self.local_position_ned,
+            33: self.global_position_int,
+            42: self.mission_current,
+            74: self.vfr_hud,
+            141: self.altitude,
+            147: self.battery_status,
+            148: self.autopilot_version,
+            242: self.home_position,
+            245: self.extended_sys_state,
+            375: self.actuator_output_status,
+        }
+        p = vehicle.plant.params
+        # Rotor speed at the torque bound: k_m w^2 + c_v w = tau_h; the throttle is thrust over its maximum.
+        w_max = (-p.cv + math.sqrt(p.cv * p.cv + 4.0 * p.km * p.tau_h)) / (2.0 * p.km) if p.km > 0 else 1.0
+        self._thrust_max = 4.0 * p.b * w_max * w_max
+
+    def build(self, msgid: int) -> Any:
+        b = self.builders.get(msgid)
+        return b() if b else None
+
+    def _ms(self) -> int:
+        return round(self.v.t * 1e3) & 0xFFFFFFFF
+
+    def _us(self) -> int:
+        return round(self.v.t * 1e6)
+
+    def heartbeat(self) -> Any:
+        v = self.v
+        d = self.d
+        base = d.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (d.MAV_MODE_FLAG_SAFETY_ARMED if v.armed else 0)
+        if v.plant.lost_at is not None:
+            status = d.MAV_STATE_EMERGENCY
+        else:
+            status = d.MAV_STATE_ACTIVE if v.armed else d.MAV_STATE_STANDBY
+        return d.MAVLink_heartbeat_message(
+            d.MAV_TYPE_QUADROTOR, d.MAV_AUTOPILOT_PX4, base, px4_custom_mode(v.mode), status, 3
+        )
+
+    def sys_status(self) -> Any:
+        v = self.v
+        health = SENSORS | PREARM_CHECK
+        if any(v._failed):
+            health &= ~(MOTOR_OUTPUTS | PREARM_CHECK)
+        if v.plant.lost_at is not None:
+            health &= ~PREARM_CHECK
+        load = 0
+        return self.d.MAVLink_sys_status_message(
+            SENSORS | PREARM_CHECK,
+            SENSORS | PREARM_CHECK,
+            health,
+            load,
+            round(BATTERY_V * 1000),
+            -1,
+            100,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+        )
+
+    def system_time(self) -> Any:
+        return self.d.MAVLink_system_time_message(self.boot_unix_us + self._us(), self._ms())
+
+    def _global(self) -> tuple[int, int, int]:
+        x = self.v.plant.x
+        lat, lon = self.geo.e7(x[0], x[1])
+        return lat, lon, round((self.geo.alt0 + x[2]) * 1000.0)
+
+    def gps_raw_int(self) -> Any:
+        x = self.v.plant.x
+        lat, lon, alt = self._global()
+        gs = math.hypot(x[3], x[4])
+        cog = round(math.degrees(math.atan2(x[3], x[4])) % 360.0 * 100.0) if gs > 0.1 else 65535
+        return self.d.MAVLink_gps_raw_int_message(
+            self._us(),
+            3,
+            lat,
+            lon,
+            alt,
+            80,
+            120,
+            round(gs * 100.0),
+            cog % 36000 if cog != 65535 else cog,
+            12,
+            alt,
+            500,
+            800,
+            100,
+            0,
+            0,
+        )
+
+    def attitude(self) -> Any:
+        x = self.v.plant.x
+        roll, pitch, yaw = euler_ned(x[6], x[7], x[8])
+        return self.d.MAVLink_attitude_message(self._ms(), roll, pitch, yaw, x[9], -x[10], -x[11])
+
+    def attitude_quaternion(self) -> Any:
+        x = self.v.plant.x
+        q = quaternion(*euler_ned(x[6], x[7], x[8]))
+        return self.d.MAVLink_attitude_quaternion_message(
+            self._ms(), q[0], q[1], q[2], q[3], x[9], -x[10], -x[11], [0.0, 0.0, 0.0, 0.0]
+        )
+
+    def local_position_ned(self) -> Any:
+        x = self.v.plant.x
+        return self.d.MAVLink_local_position_ned_message(self._ms(), x[1], x[0], -x[2], x[4], x[3], -x[5])
+
+    def global_position_int(self) -> Any:
+        x = self.v.plant.x
+        lat, lon, alt = self._global()
+        hdg = round(math.degrees(yaw_enu_to_ned(x[8])) % 360.0 * 100.0) % 36000
+        return self.d.MAVLink_global_position_int_message(
+            self._ms(),
+            lat,
+            lon,
+            alt,
+            round(x[2] * 1000.0),
+            round(x[4] * 100),
+            round(x[3] * 100),
+            round(-x[5] * 100),
+            hdg,
+        )
+
+    def mission_current(self) -> Any:
+        v = self.v
+        n = len(v.mission)
+        if n == 0:
+            state = 1
+        elif v.mission_index >= n:
+            state = 5
+        else:
+            state = 3 if v.mode is Mode.MISSION else 2
+        return self.d.MAVLink_mission_current_message(
+            v.current_seq, n, state, 1 if v.mode is Mode.MISSION else 0
+        )
+
+    def vfr_hud(self) -> Any:
+        v = self.v
+        x = v.plant.x
+        s = v.cfg.scenario
+        air = math.sqrt((x[3] - s.wind_x) ** 2 + (x[4] - s.wind_y) ** 2 + (x[5] - s.wind_z) ** 2)
+        hdg = round(math.degrees(yaw_enu_to_ned(x[8])) % 360.0) % 360
+        thr = v.ctrl.thrust / self._thrust_max * 100.0 if v.motors is Motors.FLY else 0.0
+        return self.d.MAVLink_vfr_hud_message(
+            air, math.hypot(x[3], x[4]), hdg, max(0, min(100, round(thr))), self.geo.alt0 + x[2], x[5]
+        )
+
+    def altitude(self) -> Any:
+        z = self.v.plant.x[2]
+        amsl = self.geo.alt0 + z
+        return self.d.MAVLink_altitude_message(self._us(), amsl, amsl, z, z, math.nan, z)
+
+    def battery_status(self) -> Any:
+        cell = round(BATTERY_V / 4 * 1000)
+        return self.d.MAVLink_battery_status_message(
+            0, 1, 3, 32767, [cell] * 4 + [65535] * 6, -1, -1, -1, 100, 0, 1, [0, 0, 0, 0], 0, 0
+        )
+
+    def home_position(self) -> Any:
+        lat, lon = round(self.geo.lat0 * 1e7), round(self.geo.lon0 * 1e7)
+        return self.d.MAVLink_home_position_message(
+            lat,
+            lon,
+            round(self.geo.alt0 * 1000.0),
+            0.0,
+            0.0,
+            0.0,
+            [1.0, 0.0, 0.0, 0.0],
+            0.0,
+            0.0,
+            0.0,
+            self._us(),
+        )
+
+    def extended_sys_state(self) -> Any:
+        return self.d.MAVLink_extended_sys_state_message(0, LANDED_STATE[self.v.landed])
+
+    def actuator_output_status(self) -> Any:
+        v = self.v
+        x = v.plant.x
+        vals = [x[12], x[13], x[14], x[15], *v.plant.tau_applied, *v.ctrl.tau_cmd]
+        return self.d.MAVLink_actuator_output_status_message(self._us(), 0xFFF, vals + [0.0] * 20)
+
+    def autopilot_version(self) -> Any:
+        from vfc import __version__
+
+        d = self.d
+        caps = (
+            d.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+            | d.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+            | d.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+            | d.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
+            | d.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
+            | d.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
+        )
+        major, minor, patch = (int(p) for p in [*__version__.split("."), "0", "0"][:3])
+        sw = major << 24 | minor << 16 | patch << 8 | 255
+        sysid = 0
+        return d.MAVLink_autopilot_version_message(
+            caps,
+            sw,
+            0,
+            0,
+            0,
+            list(b"vfc\0\0\0\0\0"),
+            [0] * 8,
+            [0] * 8,
+            0,
+            0,
+            0x7FC0000000000000 + sysid,
+            [0] * 18,
+        )
+
+
+class Scheduler:
+    """Sends each channel's due streams; one comparison per tick when nothing is due."""
+
+    def __init__(self, telemetry: Telemetry, dt: float) -> None:
+        self.tm = telemetry
+        self.dt = dt
+        self.next_due = 0
+        self.sent = 0
+
+    def divider(self, hz: float) -> int:
+        return max(1, round(1.0 / (hz * self.dt)))
+
+    def add_channel(self, ch: Any, k: int) -> None:
+        for msgid, hz in DEFAULT_HZ.items():
+            ch.dividers[msgid] = self.divider(hz)
+            ch.due[msgid] = k
+        self.next_due = min(self.next_due, k)
+
+    def set_interval(self, ch: Any, msgid: int, interval_s: float | None, k: int) -> bool:
+        """interval_s None: default; <= 0 (MAVLink -1): off. False if the message is not a stream."""
+        if msgid not in DEFAULT_HZ and msgid not in self.tm.builders:
+            return False
+        if interval_s is None:
+            div = self.divider(DEFAULT_HZ[msgid]) if msgid in DEFAULT_HZ else 0
+        elif interval_s <= 0.0:
+            div = 0
+        else:
+            div = max(1, round(interval_s / self.dt))
+        ch.dividers[msgid] = div
+        ch.due[msgid] = k + div if div else 1 << 62
+        self.next_due = min(self.next_due, ch.due[msgid])
+        return True
+
+    def interval_s(self, ch: Any, msgid: int) -> float:
+        div = ch.dividers.get(msgid, 0)
+        return div * self.dt if div else -1.0
+
+    def emit(self, channels: list[Any], k: int) -> None:
+        if k < self.next_due:
+            return
+        cache: dict[int, Any] = {}
+        nxt = 1 << 62
+        for ch in channels:
+            dividers, due = ch.dividers, ch.due
+            for msgid, when in due.items():
+                if when <= k:
+                    div = dividers[msgid]
+                    if not div:
+                        due[msgid] = when = 1 << 62
+                    else:
+                        msg = cache.get(msgid)
+                        if msg is None:
+                            msg = cache[msgid] = self.tm.build(msgid)
+                        ch.send(msg)
+                        self.sent += 1
+                        when += div
+                        if when <= k:
+                            when = k + div
+                        due[msgid] = when
+                if when < nxt:
+                    nxt = when
+        self.next_due = nxt

@@ -1,0 +1,82 @@
+"""Clocks: when may the tick of simulated time t run? One protocol, three pacings.
+
+- `WallClock(speed)`: deadline-paced; tick t runs at wall start + t / speed. A late tick runs at once and
+  the following ones catch up (never dropped), so simulated time does not drift from wall time for long.
+- `FastClock`: never waits (`--speed max`).
+- `LockstepClock`: never waits either, but the loop only advances when its owner asks it to
+  (`Loop.run_for`), so a test decides exactly how much simulated time passes between its messages.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Protocol
+
+RESYNC_S = 1.0  # more than this behind (a suspended process): re-anchor instead of racing to catch up
+
+
+class Clock(Protocol):
+    """Paces the loop; returns how late (wall seconds) tick t started, 0.0 when on time."""
+
+    paced: bool  # True when the clock follows the wall clock
+
+    def start(self, t_sim: float) -> None: ...
+
+    def wait_until(self, t_sim: float) -> float: ...
+
+
+class WallClock:
+    """Real time at `speed` times wall speed (1.0: real time)."""
+
+    paced = True
+
+    def __init__(self, speed: float = 1.0, sleep=time.sleep, now=time.perf_counter) -> None:
+        if not speed > 0.0:
+            raise ValueError(f"speed {speed}: must be positive")
+        self.speed = speed
+        self._sleep = sleep
+        self._now = now
+        self._wall0 = 0.0
+        self._sim0 = 0.0
+        self.resyncs = 0
+
+    def start(self, t_sim: float) -> None:
+        self._wall0 = self._now()
+        self._sim0 = t_sim
+
+    def wait_until(self, t_sim: float) -> float:
+        deadline = self._wall0 + (t_sim - self._sim0) / self.speed
+        now = self._now()
+        if now < deadline:
+            self._sleep(deadline - now)
+            return 0.0
+        late = now - deadline
+        if late > RESYNC_S:
+            self.resyncs += 1
+            self.start(t_sim)
+        return late
+
+
+class FastClock:
+    """As fast as the machine goes."""
+
+    paced = False
+
+    def start(self, t_sim: float) -> None:
+        pass
+
+    def wait_until(self, t_sim: float) -> float:
+        return 0.0
+
+
+class LockstepClock(FastClock):
+    """Advances only when told (`Loop.run_for` / `Loop.step`), then as fast as the machine goes."""
+
+
+def make_clock(speed: str | float) -> Clock:
+    """`--speed`: a number (1 = real time), 'max' or 'lockstep'."""
+    if speed == "max":
+        return FastClock()
+    if speed == "lockstep":
+        return LockstepClock()
+    return WallClock(float(speed))
