@@ -109,47 +109,51 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _run(args: argparse.Namespace) -> int:
-    import logging
-    import signal
-
+def _montecarlo(args: argparse.Namespace) -> int:
     from vfc import config
-    from vfc.mavlink.autopilot import Autopilot
-    from vfc.runtime.clock import make_clock
-    from vfc.runtime.live import live_loop
-    from vfc.scenario import Scenario
-    from vfc.vehicle import Vehicle
+    from vfc.montecarlo import VarySpec, main_run
 
-    logging.basicConfig(
-        level=getattr(logging, args.log.upper()), format="vfc: %(message)s", stream=sys.stderr
-    )
     cfg = config.load(args.config)
-    if args.speed != "max":
-        try:
-            if not float(args.speed) > 0.0:
-                raise ValueError
-        except ValueError:
-            raise VfcError(f"--speed {args.speed}: a positive number (1 = real time) or 'max'") from None
-    if args.duration is not None and not args.duration >= 0.0:
+    if args.controller:
+        cfg = config.with_value(cfg, "CTL_CONTROLLER", args.controller)
+    if args.n < 1:
+        raise VfcError(f"--n {args.n}: must be at least 1")
+    if args.duration is not None and args.duration < 0:
         raise VfcError(f"--duration {args.duration}: must be zero or more seconds")
-    urls = [u for u in (args.gcs, args.api, *args.link) if u and u != "none"]
-    vehicle = Vehicle(cfg, Scenario.from_config(cfg).initial if args.scenario else None)
-    if args.scenario:
-        vehicle.fly_scenario()
-    ap = Autopilot(vehicle, urls, sysid=args.sysid)
-    loop = live_loop(make_clock(args.speed), vehicle, ap)
-    ap.start()
-    print(
-        f"vfc run: sysid {args.sysid}, speed {args.speed}, links: {', '.join(urls) or 'none'}",
-        file=sys.stderr,
-    )
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: loop.stop())
+    if args.chunk < 1 or args.workers < 1:
+        raise VfcError("--chunk and --workers must be at least 1")
+    specs = [VarySpec.parse(v) for v in args.vary]
+    pair = tuple(args.map.split(",")) if args.map else None
+    if pair is not None and len(pair) != 2:
+        raise VfcError(f"--map {args.map!r}: expected two names, A,B")
+    client = cluster = None
+    if args.scheduler or args.local_cluster:
+        try:
+            from dask.distributed import Client, LocalCluster
+        except ImportError:
+            msg = "--scheduler/--local-cluster need the 'dask' extra: pip install 'vfc[dask]'"
+            raise VfcError(msg) from None
+        if args.scheduler:
+            client = Client(args.scheduler)
+        else:
+            cluster = LocalCluster(n_workers=args.local_cluster, threads_per_worker=1, host="127.0.0.1",
+                                   dashboard_address=None)
+            client = Client(cluster)
+    t0 = time.perf_counter()
     try:
-        loop.run(None if args.duration is None else round(args.duration / cfg.sim.dt))
+        summary = main_run(cfg, specs, args.n, args.seed, Path(args.out), args.duration, chunk=args.chunk,
+                           workers=args.workers, client=client, plots=not args.no_plots, pair=pair)
     finally:
-        ap.close()
-        print(f"vfc run: {loop.stats.line()}", file=sys.stderr)
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
+    wall = time.perf_counter() - t0
+    rates = summary["table3_pass_rate"]
+    print(f"vfc montecarlo: {summary['n']} vehicles ({summary['controller']}) in {wall:.1f} s; "
+          f"all Table 3 rows met by {summary['pass_rate']:.1%}; lost {summary['lost_rate']:.1%}; "
+          f"weakest row {min(rates, key=rates.get)} {min(rates.values()):.1%}; wrote {args.out}/runs.csv, "
+          "summary.json" + (f" and {len(summary['plots'])} plots" if summary["plots"] else ""))
     return 0
 
 
@@ -178,19 +182,23 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--scenario", action="store_true", help="fly the config's scenario as `vfc sim` does")
     run.add_argument("--log", default="info", choices=("debug", "info", "warning"), help="log level")
     run.set_defaults(func=_run)
-    run = sub.add_parser(
-        "run", help="the live vehicle: real-time loop behind a MAVLink autopilot (PX4 identity)"
-    )
-    run.add_argument("--config", required=True, help="TOML config, e.g. configs/consistent.toml")
-    run.add_argument("--sysid", type=int, default=1, help="MAVLink system id (default 1)")
-    run.add_argument("--speed", default="1", help="1 = real time (default), N = N times faster, max")
-    run.add_argument("--gcs", default="udpout:127.0.0.1:14550", help="ground station link, or none")
-    run.add_argument("--api", default="udpout:127.0.0.1:14540", help="API (MAVSDK) link, or none")
-    run.add_argument("--link", action="append", default=[], help="another link (repeatable)")
-    run.add_argument("--duration", type=float, default=None, help="stop after this much simulated time, s")
-    run.add_argument("--scenario", action="store_true", help="fly the config's scenario as `vfc sim` does")
-    run.add_argument("--log", default="info", choices=("debug", "info", "warning"), help="log level")
-    run.set_defaults(func=_run)
+    mc = sub.add_parser("montecarlo", help="N vehicles drawn around a config, flown as arrays: Table 3 rates")
+    mc.add_argument("--config", required=True, help="TOML config, e.g. configs/consistent.toml")
+    mc.add_argument("--n", type=int, required=True, help="number of vehicles")
+    mc.add_argument("--out", required=True, help="output folder: runs.csv, summary.json, PNG plots")
+    mc.add_argument("--duration", type=float, default=None, help="seconds (default: the config's)")
+    mc.add_argument("--vary", action="append", default=[], metavar="NAME=SPEC",
+                    help="NAME=rel|abs:uniform|normal:A,B, e.g. VEH_MASS=rel:uniform:-0.2,0.2 (repeatable; "
+                    "NAME may also be PULSE_SCALE or J_SCALE)")
+    mc.add_argument("--seed", type=int, default=0, help="random seed (same seed, same results)")
+    mc.add_argument("--controller", choices=("nftsm", "pid"), default=None, help="override the config's")
+    mc.add_argument("--chunk", type=int, default=1000, help="vehicles per batch (default 1000)")
+    mc.add_argument("--workers", type=int, default=1, help="local processes (default 1)")
+    mc.add_argument("--scheduler", default=None, help="dask.distributed scheduler address (extra 'dask')")
+    mc.add_argument("--local-cluster", type=int, default=0, metavar="N", help="start a local Dask cluster")
+    mc.add_argument("--map", default=None, metavar="A,B", help="parameters of the pass/fail map")
+    mc.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    mc.set_defaults(func=_montecarlo)
     return ap
 
 

@@ -1,0 +1,380 @@
+"""Monte Carlo robustness runs: N vehicles drawn around a config, flown as batches, Table 3 pass rates.
+
+Uncertainty specs, one per `--vary NAME=SPEC`, NAME a parameter of the table (its MAVLink name, as
+`vfc params` lists) or a group scale (GROUPS below), SPEC = MODE:DIST:A,B with
+  MODE  rel (value = nominal * (1 + draw))  or  abs (value = draw)
+  DIST  uniform (draw in [A, B])            or  normal (mean A, standard deviation B)
+e.g. `VEH_MASS=rel:uniform:-0.2,0.2`, `SCN_TAU_H=abs:normal:0.1,0.01`, `PULSE_SCALE=abs:uniform:1,2.5`.
+Every draw is validated against the table's range (and the section checks, e.g. tau_b < tau_h): a
+sample outside is an error, not silently clipped. Draws come from one numpy Generator seeded with
+--seed, in the order the specs are given, so a run is reproducible whatever the chunking or the
+engine (one process, local processes, Dask): each vehicle's flight does not depend on its batch-mates.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import math
+import sys
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from vfc import config
+from vfc.config import Config
+from vfc.errors import VfcError
+
+# Group scales: one draw multiplies several parameters at once (value = nominal * draw).
+GROUPS: dict[str, tuple[str, ...]] = {
+    "PULSE_SCALE": (
+        "SCN_PULSE_FX",
+        "SCN_PULSE_FY",
+        "SCN_PULSE_FZ",
+        "SCN_PULSE_TX",
+        "SCN_PULSE_TY",
+        "SCN_PULSE_TZ",
+        "SCN_PULSE_ROTOR",
+    ),
+    "J_SCALE": ("VEH_JX", "VEH_JY", "VEH_JZ"),
+}
+_FIXED = ("SIM_DT", "SIM_DURATION")  # shared by every vehicle of a batch
+PERCENTILES = (5, 25, 50, 75, 95)
+
+
+class SpecError(VfcError):
+    """A --vary spec that cannot be used; the message is the one line the CLI prints."""
+
+
+@dataclass(frozen=True, slots=True)
+class VarySpec:
+    """One uncertainty: NAME=MODE:DIST:A,B (see the module docstring)."""
+
+    name: str
+    mode: str  # rel | abs
+    dist: str  # uniform | normal
+    a: float
+    b: float
+
+    @classmethod
+    def parse(cls, text: str) -> VarySpec:
+        name, sep, rest = text.partition("=")
+        name = name.strip()
+        form = "expected NAME=MODE:DIST:A,B, e.g. VEH_MASS=rel:uniform:-0.2,0.2"
+        if not sep or not name:
+            raise SpecError(f"--vary {text!r}: {form}")
+        if name in _FIXED:
+            raise SpecError(f"--vary {text!r}: {name} must be the same for every vehicle of a run")
+        if name not in GROUPS:
+            spec = config.PARAMS_BY_NAME.get(name)
+            if spec is None:
+                raise SpecError(f"--vary {text!r}: unknown parameter {name} (see `vfc params`)")
+            if spec.type is not float:
+                raise SpecError(f"--vary {text!r}: {name} is not a real-valued parameter ({spec.allowed()})")
+        parts = rest.split(":")
+        if len(parts) != 3:
+            raise SpecError(f"--vary {text!r}: {form}")
+        mode, dist, nums = (p.strip() for p in parts)
+        if mode not in ("rel", "abs"):
+            raise SpecError(f"--vary {text!r}: mode {mode!r} must be rel or abs")
+        if dist not in ("uniform", "normal"):
+            raise SpecError(f"--vary {text!r}: distribution {dist!r} must be uniform or normal")
+        try:
+            a, b = (float(v) for v in nums.split(","))
+        except ValueError:
+            raise SpecError(f"--vary {text!r}: A,B must be two numbers, got {nums!r}") from None
+        if not (math.isfinite(a) and math.isfinite(b)):
+            raise SpecError(f"--vary {text!r}: A and B must be finite")
+        if dist == "uniform" and not a <= b:
+            raise SpecError(f"--vary {text!r}: uniform needs A <= B")
+        if dist == "normal" and b < 0:
+            raise SpecError(f"--vary {text!r}: normal needs a standard deviation B >= 0")
+        if name in GROUPS and mode != "abs":
+            raise SpecError(f"--vary {text!r}: {name} is a scale factor: use abs (e.g. abs:uniform:1,2.5)")
+        return cls(name, mode, dist, a, b)
+
+    def draw(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        d = rng.uniform(self.a, self.b, n) if self.dist == "uniform" else rng.normal(self.a, self.b, n)
+        return d
+
+    def targets(self) -> tuple[str, ...]:
+        return GROUPS.get(self.name, (self.name,))
+
+
+def sample(base: Config, specs: Sequence[VarySpec], n: int, seed: int) -> tuple[list[Config], dict]:
+    """N configs around `base` and the sampled values {column name: array (N,)}; raises SpecError on a
+    sample outside the table's range."""
+    rng = np.random.default_rng(seed)
+    draws = {s.name: s.draw(rng, n) for s in specs}
+    values: dict[str, np.ndarray] = {}
+    for s in specs:
+        d = draws[s.name]
+        if s.name in GROUPS:
+            values[s.name] = d
+            for target in s.targets():
+                nominal = config.get_value(base, config.PARAMS_BY_NAME[target])
+                values[target] = nominal * d
+        else:
+            nominal = config.get_value(base, config.PARAMS_BY_NAME[s.name])
+            values[s.name] = nominal * (1.0 + d) if s.mode == "rel" else d
+    for name, arr in values.items():
+        spec = config.PARAMS_BY_NAME.get(name)
+        if spec is None:
+            continue
+        bad = np.flatnonzero((arr < spec.min) | (arr > spec.max)) if spec.min is not None else []
+        if len(bad):
+            i = int(bad[0])
+            raise SpecError(
+                f"--vary: vehicle {i} draws {name} = {arr[i]:g}, outside the table's range "
+                f"[{spec.min:g}, {spec.max:g}] ({len(bad)} of {n} draws outside)"
+            )
+    cfgs = []
+    for i in range(n):
+        c = base
+        for name, arr in values.items():
+            if name in GROUPS:
+                continue
+            try:
+                c = config.with_value(c, name, float(arr[i]))
+            except config.ConfigError as exc:
+                raise SpecError(f"--vary: vehicle {i}: {exc}") from None
+        cfgs.append(c)
+    return cfgs, values
+
+
+def fly_chunk(cfgs: Sequence[Config], duration: float | None, progress=None) -> dict[str, np.ndarray]:
+    """Fly one chunk as a batch; returns flat per-vehicle arrays (metrics, loss time, gate count)."""
+    from vfc.batch import simulate_batch
+
+    r = simulate_batch(cfgs, duration, progress=progress)
+    out = dict(r.metrics)
+    out["lost_at_s"] = r.lost_at_s
+    out["nonfinite_ticks"] = r.nonfinite_ticks
+    out["pass"] = out["pass"] & np.isnan(r.lost_at_s)
+    return out
+
+
+def _merge(parts: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
+    return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+
+
+class Progress:
+    """A one-line progress bar on stderr for long runs (vehicle-ticks done / total)."""
+
+    def __init__(self, total: int, stream=None, enabled: bool = True) -> None:
+        self.total, self.done, self.stream, self.enabled = max(total, 1), 0, stream or sys.stderr, enabled
+        self._shown = -1
+
+    def advance(self, amount: int) -> None:
+        self.done += amount
+        self.show()
+
+    def show(self, current: int = 0) -> None:
+        if not self.enabled:
+            return
+        frac = min(1.0, (self.done + current) / self.total)
+        pct = int(frac * 100)
+        if pct != self._shown:
+            self._shown = pct
+            bar = "#" * (pct // 4) + "." * (25 - pct // 4)
+            self.stream.write(f"\rvfc montecarlo [{bar}] {pct:3d}%")
+            if pct == 100:
+                self.stream.write("\n")
+            self.stream.flush()
+
+
+def run(
+    cfgs: Sequence[Config],
+    duration: float | None,
+    *,
+    chunk: int = 1000,
+    workers: int = 1,
+    client=None,
+    progress: Progress | None = None,
+) -> dict[str, np.ndarray]:
+    """Fly all vehicles in chunks: here, in `workers` local processes, or on a dask.distributed client."""
+    cfgs = list(cfgs)
+    chunks = [cfgs[i : i + chunk] for i in range(0, len(cfgs), chunk)]
+    if client is not None:
+        from dask.distributed import as_completed
+
+        futures = [client.submit(fly_chunk, c, duration, pure=False) for c in chunks]
+        order = {f.key: i for i, f in enumerate(futures)}
+        parts: list = [None] * len(chunks)
+        for fut in as_completed(futures):
+            parts[order[fut.key]] = fut.result()
+            if progress:
+                progress.advance(len(chunks[order[fut.key]]))
+        return _merge(parts)
+    if workers > 1:
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(workers) as ex:
+            futs = [ex.submit(fly_chunk, c, duration) for c in chunks]
+            parts = []
+            for c, f in zip(chunks, futs):
+                parts.append(f.result())
+                if progress:
+                    progress.advance(len(c))
+        return _merge(parts)
+    parts = []
+    for c in chunks:
+        cb: Callable | None = None
+        if progress is not None:
+            m = len(c)
+
+            def cb(k: int, steps: int, m: int = m) -> None:
+                progress.show(int(m * k / max(steps, 1)))
+
+        parts.append(fly_chunk(c, duration, cb))
+        if progress:
+            progress.advance(len(c))
+    return _merge(parts)
+
+
+def summarize(res: dict[str, np.ndarray], meta: dict) -> dict:
+    """summary.json: pass rate (fraction) of every Table 3 row and overall, metric percentiles."""
+    n = len(res["pass"])
+    rows = {k.split(".", 1)[1]: float(np.mean(v)) for k, v in res.items() if k.startswith("table3.")}
+    pct: dict[str, dict] = {}
+    for k, v in res.items():
+        if k.startswith("table3.") or k == "pass" or v.dtype == bool:
+            continue
+        vals = np.asarray(v, dtype=float)
+        ok = vals[~np.isnan(vals)]
+        entry = {"defined": int(ok.size), "undefined": int(n - ok.size)}
+        if ok.size:
+            entry.update({f"p{q}": float(np.percentile(ok, q)) for q in PERCENTILES})
+            entry["min"], entry["max"] = float(ok.min()), float(ok.max())
+        pct[k] = entry
+    return {
+        **meta,
+        "n": n,
+        "pass_rate": float(np.mean(res["pass"])),
+        "lost_rate": float(np.mean(~np.isnan(res["lost_at_s"]))),
+        "table3_pass_rate": rows,
+        "percentiles": pct,
+    }
+
+
+def write_runs_csv(path: Path, sampled: dict[str, np.ndarray], res: dict[str, np.ndarray]) -> None:
+    """One row a vehicle: index, its sampled parameters, then every metric (empty where undefined)."""
+    names = list(sampled) + list(res)
+    n = len(res["pass"])
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["vehicle", *names])
+        cols = [sampled[k] for k in sampled] + [res[k] for k in res]
+        for i in range(n):
+            row: list = [i]
+            for c in cols:
+                v = c[i]
+                if isinstance(v, (bool, np.bool_, int, np.integer)):
+                    row.append(int(v))
+                else:
+                    row.append("" if v != v else repr(float(v)))
+            w.writerow(row)
+
+
+def write_plots(out: Path, sampled: dict[str, np.ndarray], res: dict[str, np.ndarray], pair=None) -> list:
+    """Histograms of the Table 3 metrics and a pass/fail map over two sampled parameters (PNG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from vfc.metrics import TABLE3
+
+    files = []
+    fig, axes = plt.subplots(3, 3, figsize=(11, 8.5))
+    for r, (key, limit) in enumerate(TABLE3.items()):
+        for c, axis in enumerate(("x", "y", "z")):
+            ax = axes[r][c]
+            v = res[f"{axis}.{key}"]
+            ok = v[~np.isnan(v)]
+            if ok.size:
+                ax.hist(ok, bins=40, color="tab:blue", alpha=0.8)
+            ax.axvline(limit, color="tab:red", ls="--", label=f"Table 3: < {limit:g}")
+            ax.set_title(f"{axis}: {key} ({np.isnan(v).sum()} undefined)", fontsize=9)
+            ax.legend(fontsize=7)
+    fig.tight_layout()
+    p = out / "histograms.png"
+    fig.savefig(p, dpi=90)
+    plt.close(fig)
+    files.append(p.name)
+    fig, ax = plt.subplots(figsize=(5.5, 3.5))
+    ax.hist(res["torque.peak_commanded_nm"], bins=40, color="tab:purple")
+    ax.axvline(float(np.median(res["torque.tau_h"])), color="tab:red", ls="--", label="tau_h (median)")
+    ax.set_xlabel("peak commanded motor torque, N m")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    p = out / "torque_histogram.png"
+    fig.savefig(p, dpi=90)
+    plt.close(fig)
+    files.append(p.name)
+    names = [k for k in sampled if np.ptp(sampled[k]) > 0]
+    if pair is None and len(names) >= 2:
+        pair = (names[0], names[1])
+    if pair is not None and pair[0] in sampled and pair[1] in sampled:
+        a, b = pair
+        passed = res["pass"]
+        fig, ax = plt.subplots(figsize=(6, 4.5))
+        ax.scatter(sampled[a][passed], sampled[b][passed], s=6, c="tab:green", label=f"pass ({passed.sum()})")
+        ax.scatter(
+            sampled[a][~passed], sampled[b][~passed], s=6, c="tab:red", label=f"fail ({(~passed).sum()})"
+        )
+        ax.set_xlabel(a)
+        ax.set_ylabel(b)
+        ax.set_title("Table 3, all rows: pass / fail")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        p = out / "passfail_map.png"
+        fig.savefig(p, dpi=90)
+        plt.close(fig)
+        files.append(p.name)
+    return files
+
+
+def main_run(
+    base: Config,
+    specs: Sequence[VarySpec],
+    n: int,
+    seed: int,
+    out: Path,
+    duration: float | None = None,
+    *,
+    chunk: int = 1000,
+    workers: int = 1,
+    client=None,
+    plots: bool = True,
+    pair=None,
+    show_progress: bool = True,
+) -> dict:
+    """The whole `vfc montecarlo` job; returns the summary."""
+    cfgs, sampled = sample(base, specs, n, seed)
+    dur = base.sim.duration if duration is None else duration
+    steps = round(dur / base.sim.dt)
+    prog = Progress(n, enabled=show_progress and n * steps >= 200_000)
+    res = run(cfgs, duration, chunk=chunk, workers=workers, client=client, progress=prog)
+    out.mkdir(parents=True, exist_ok=True)
+    write_runs_csv(out / "runs.csv", sampled, res)
+    meta = {
+        "config": base.source,
+        "controller": getattr(base.control, "controller", "nftsm"),
+        "seed": seed,
+        "duration_s": dur,
+        "vary": [dataclasses.asdict(s) for s in specs],
+    }
+    summary = summarize(res, meta)
+    files: list = []
+    if plots:
+        try:
+            files = write_plots(out, sampled, res, pair)
+        except ImportError:
+            print("vfc montecarlo: matplotlib is not installed (extra 'plot'): no plots", file=sys.stderr)
+    summary["plots"] = files
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return summary
