@@ -26,6 +26,7 @@ _PREFIX = {
     "control": "CTL",
     "sim": "SIM",
     "flight": "FLT",
+    "pid": "PID",
 }
 
 
@@ -211,6 +212,10 @@ class ControlConfig:
         "priority", None, None, "", "priority: roll/pitch first, then collective, then yaw; "
         "clip: per-rotor clip of the exact inverse (gap 8)", choices=("priority", "clip"), param="CTL_ALLOC",
     )
+    controller: str = _p(
+        "nftsm", None, None, "", "nftsm: the paper's cascade; pid: the PX4-style PID baseline ([pid])",
+        choices=("nftsm", "pid"), param="CTL_CONTROLLER",
+    )
 
 
 @dataclass(frozen=True, slots=True)
@@ -285,6 +290,34 @@ class FlightConfig:
 
 
 @dataclass(frozen=True, slots=True)
+class PIDConfig:
+    """Baseline cascaded PID of the kind PX4 flies (CTL_CONTROLLER = pid): position P -> velocity PID
+    -> thrust inversion -> attitude P -> rate PID -> J alpha, then the same allocation and rotor loop.
+    Gains in SI (accelerations), not PX4's normalised thrust; defaults tuned on configs/consistent.toml."""
+
+    pos_p_xy: float = _p(1.5, 0.0, 100.0, "1/s", "position P, x and y (PX4 MPC_XY_P)")
+    pos_p_z: float = _p(2.0, 0.0, 100.0, "1/s", "position P, z (PX4 MPC_Z_P)")
+    vel_max_xy: float = _p(3.0, 0.1, 50.0, "m/s", "horizontal velocity setpoint limit (MPC_XY_VEL_MAX)")
+    vel_max_z: float = _p(2.0, 0.1, 50.0, "m/s", "vertical velocity setpoint limit (MPC_Z_VEL_MAX_UP)")
+    vel_p_xy: float = _p(4.0, 0.0, 1e3, "1/s", "velocity P, x and y (MPC_XY_VEL_P_ACC)")
+    vel_i_xy: float = _p(1.0, 0.0, 1e3, "1/s^2", "velocity I, x and y (MPC_XY_VEL_I_ACC)")
+    vel_d_xy: float = _p(0.1, 0.0, 1e3, "", "velocity D on the measured acceleration (MPC_XY_VEL_D_ACC)")
+    vel_p_z: float = _p(6.0, 0.0, 1e3, "1/s", "velocity P, z (MPC_Z_VEL_P_ACC)")
+    vel_i_z: float = _p(2.0, 0.0, 1e3, "1/s^2", "velocity I, z (MPC_Z_VEL_I_ACC)")
+    vel_d_z: float = _p(0.0, 0.0, 1e3, "", "velocity D, z (MPC_Z_VEL_D_ACC)")
+    vel_i_max: float = _p(5.0, 0.0, 100.0, "m/s^2", "limit of each velocity integrator")
+    att_p_rp: float = _p(12.0, 0.0, 1e3, "1/s", "attitude P, roll and pitch (MC_ROLL_P, MC_PITCH_P)")
+    att_p_yaw: float = _p(4.0, 0.0, 1e3, "1/s", "attitude P, yaw (MC_YAW_P)")
+    rate_max: float = _p(4.0, 0.1, 100.0, "rad/s", "body rate setpoint limit (MC_ROLLRATE_MAX)")
+    rate_p_rp: float = _p(40.0, 0.0, 1e4, "1/s", "rate P, roll and pitch, as angular acceleration")
+    rate_i_rp: float = _p(20.0, 0.0, 1e4, "1/s^2", "rate I, roll and pitch")
+    rate_d_rp: float = _p(0.5, 0.0, 1e3, "", "rate D on the measured angular acceleration, roll and pitch")
+    rate_p_yaw: float = _p(15.0, 0.0, 1e4, "1/s", "rate P, yaw")
+    rate_i_yaw: float = _p(5.0, 0.0, 1e4, "1/s^2", "rate I, yaw")
+    rate_i_max: float = _p(50.0, 0.0, 1e5, "rad/s^2", "limit of each rate integrator")
+
+
+@dataclass(frozen=True, slots=True)
 class Config:
     """The whole validated configuration; `source` names the file it came from."""
 
@@ -296,6 +329,7 @@ class Config:
     control: ControlConfig = field(default_factory=ControlConfig)
     sim: SimConfig = field(default_factory=SimConfig)
     flight: FlightConfig = field(default_factory=FlightConfig)
+    pid: PIDConfig = field(default_factory=PIDConfig)
     source: str = "<defaults>"
 
 
@@ -308,6 +342,7 @@ _SECTION_TYPES = {
     "control": ControlConfig,
     "sim": SimConfig,
     "flight": FlightConfig,
+    "pid": PIDConfig,
 }
 
 
