@@ -7,16 +7,15 @@ from __future__ import annotations
 
 import json
 import math
-import socket
 import struct
 import threading
-import uuid
 
 import pytest
 
 from ground.bus import BusError, GroundBus, wait_for
 from vfc import config
 from vfc.bus import schema
+from vfc.bus.testing import loopback_pair
 from vfc.bus.zenoh_backend import (
     ActionCmd,
     BusConfig,
@@ -142,20 +141,13 @@ def test_bus_config_defaults_open_no_listener_and_no_multicast():
 # ---- real sessions ----------------------------------------------------------------------------------
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 @pytest.fixture
 def pair():
     """A vehicle-side bus listening on its own port and a ground peer connected to it, own namespace."""
-    ep = f"tcp/127.0.0.1:{free_port()}"
-    ns = f"t{uuid.uuid4().hex[:8]}"
-    bus = ZenohBus(BusConfig(listen=(ep,), namespace=ns), sysid=3, dt_s=0.001, info={"name": "test"})
+    vcfg, gcfg = loopback_pair()
+    bus = ZenohBus(vcfg, sysid=3, dt_s=0.001, info={"name": "test"})
     bus.start()
-    ground = GroundBus(BusConfig(connect=(ep,), namespace=ns))
+    ground = GroundBus(gcfg)
     try:
         with ground:
             wait_for(lambda: 3 in ground.alive(0.5), 5.0, "the vehicle's liveliness token")

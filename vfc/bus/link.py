@@ -1,0 +1,205 @@
+"""Binds a ZenohBus to a Vehicle inside the runtime loop: the loop tasks that drain commands into the
+vehicle's own entry points (the same ones the MAVLink face calls) and publish state and telemetry.
+
+All of it runs on the loop thread. Commands go where their MAVLink twins go: setpoints to
+`offboard_setpoint`, pulses to `force_pulse` / `torque_pulse` / `rotor_torque`, wind and parameters
+through `set_param` (by default: validate with `config.with_value`, apply with `Vehicle.set_config`;
+`vfc run` passes the MAVLink parameter service's own setter so both faces share one path).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+from vfc import config
+from vfc.bus import schema
+from vfc.bus.zenoh_backend import ActionCmd, BusConfig, DisturbCmd, ParamRequest, SetpointCmd, ZenohBus
+from vfc.errors import VfcError
+from vfc.runtime.live import POLL_S
+from vfc.runtime.loop import Task
+from vfc.vehicle import Landed, Mode, OffboardTarget, Reply, Result, Vehicle
+
+SetParam = Callable[[str, Any], Reply]
+
+
+def default_set_param(vehicle: Vehicle) -> SetParam:
+    """Validate one parameter against the table and apply it to the vehicle from the next tick."""
+
+    def set_param(name: str, value: Any) -> Reply:
+        try:
+            cfg = config.with_value(vehicle.cfg, name, value)
+        except VfcError as exc:
+            return Reply(Result.DENIED, str(exc))
+        return vehicle.set_config(cfg)
+
+    return set_param
+
+
+class VehicleBus:
+    """The loop side of the bus for one vehicle: `tasks()` go into the runtime Loop."""
+
+    def __init__(
+        self,
+        bus: ZenohBus,
+        vehicle: Vehicle,
+        set_param: SetParam | None = None,
+        loop_stats: Callable[[], Any] | None = None,
+    ) -> None:
+        self.bus = bus
+        self.vehicle = vehicle
+        self.set_param = set_param or default_set_param(vehicle)
+        self.loop_stats = loop_stats
+        self._last = (None, None)  # (mode, armed) last reported as events
+
+    def tasks(self, command_divider: int = 1) -> list[Task]:
+        """Commands drained every `command_divider` ticks (at its last phase), state and telemetry."""
+        b = self.bus
+        return [
+            Task("bus-commands", command_divider, self.drain, command_divider - 1),
+            Task("bus-state", b.state_divider, self.publish_state),
+            Task("bus-telemetry", b.telemetry_divider, self.publish_telemetry, b.telemetry_divider // 2),
+        ]
+
+    # ---- in ---------------------------------------------------------------------------------------
+    def drain(self, _k: int = 0) -> None:
+        for cmd in self.bus.poll():
+            if isinstance(cmd, SetpointCmd):
+                s = cmd.setpoint
+                reply = self.vehicle.offboard_setpoint(
+                    OffboardTarget(s.pos_enu_m, s.vel_enu_mps, s.acc_enu_mps2, s.yaw_rad, s.yaw_rate_rads)
+                )
+            elif isinstance(cmd, DisturbCmd):
+                reply = self._disturb(cmd.command)
+            elif isinstance(cmd, ActionCmd):
+                reply = self._action(cmd.action)
+            elif isinstance(cmd, ParamRequest):
+                self._param(cmd)
+                continue
+            else:  # pragma: no cover - the inbox only holds the types above
+                continue
+            if not reply.ok:
+                self.bus.publish_event(self.vehicle.t, "denied", reply.text)
+
+    def _disturb(self, c: schema.DisturbCommand) -> Reply:
+        v, d = self.vehicle, c.disturbance
+        if c.kind == "force":
+            return v.force_pulse(d.force_enu_n, c.duration_s or 0.0)
+        if c.kind == "torque":
+            return v.torque_pulse(d.torque_body_nm, c.duration_s or 0.0)
+        if c.kind == "rotor":
+            return v.rotor_torque(d.rotor_torque_nm, c.duration_s or 0.0)
+        for axis, value in zip("XYZ", d.wind_enu_mps):  # wind is the SCN_WIND_* parameters, as over MAVLink
+            reply = self.set_param(f"SCN_WIND_{axis}", value)
+            if not reply.ok:
+                return reply
+        return Reply(Result.ACCEPTED)
+
+    def _action(self, action: str) -> Reply:
+        v = self.vehicle
+        return {
+            "arm": v.arm,
+            "disarm": v.disarm,
+            "takeoff": lambda: v.takeoff(None),
+            "land": v.land,
+            "rtl": v.rtl,
+            "hold": lambda: v.set_mode(Mode.HOLD),
+            "offboard": lambda: v.set_mode(Mode.OFFBOARD),
+        }[action]()
+
+    def _param(self, req: ParamRequest) -> None:
+        specs = [config.PARAMS_BY_NAME[n] for n in req.names]
+        if req.value is not None:
+            reply = self.set_param(req.names[0], req.value)
+            if not reply.ok:
+                self.bus.answer_param(req, error=reply.text or "refused")
+                return
+        cfg = self.vehicle.cfg
+        self.bus.answer_param(req, [(s, config.get_value(cfg, s)) for s in specs])
+
+    # ---- out --------------------------------------------------------------------------------------
+    def publish_state(self, _k: int = 0) -> None:
+        v = self.vehicle
+        p = v.plant
+        self.bus.publish_state(
+            v.t,
+            p.x,
+            getattr(p, "tau_applied", (0.0, 0.0, 0.0, 0.0)),
+            v.mode,
+            v.armed,
+            v.landed is Landed.ON_GROUND,
+            p.lost_at is not None,
+        )
+
+    def publish_telemetry(self, _k: int = 0) -> None:
+        v = self.vehicle
+        x = v.plant.x
+        now = (v.mode, v.armed)
+        if now != self._last:
+            if now[0] != self._last[0]:
+                self.bus.publish_event(v.t, "mode", v.mode.value)
+            if now[1] != self._last[1]:
+                self.bus.publish_event(v.t, "armed" if v.armed else "disarmed", "")
+            self._last = now
+        st = self.bus.stats
+        fields: dict[str, Any] = {
+            "t_s": v.t,
+            "mode": v.mode.value,
+            "armed": v.armed,
+            "landed": v.landed.value,
+            "pos_enu_m": [x[0], x[1], x[2]],
+            "vel_enu_mps": [x[3], x[4], x[5]],
+            "yaw_rad": x[8],
+            "setpoint_enu_m": list(v.sp.pos_enu_m),
+            "bus": {"published": st.published, "rejected": st.rejected, "errors": st.callback_errors},
+        }
+        if self.loop_stats is not None:
+            ls = self.loop_stats()
+            fields["loop"] = {"late_ticks": ls.late_ticks, "worst_late_s": ls.worst_late_s}
+        if not all(math.isfinite(c) for c in fields["pos_enu_m"]):
+            fields["pos_enu_m"] = None
+        self.bus.publish_telemetry(fields)
+
+
+def mavlink_set_param(vehicle: Vehicle, autopilot: Any) -> SetParam:
+    """The Zenoh parameter path of `vfc run`: validate and apply as PARAM_SET does, then broadcast the new
+    PARAM_VALUE on every MAVLink link, so a ground station sees a Zenoh write at once."""
+    apply = default_set_param(vehicle)
+
+    def set_param(name: str, value: Any) -> Reply:
+        reply = apply(name, value)
+        if reply.ok:
+            autopilot.broadcast(autopilot.params.value_msg(autopilot.params.index[name]))
+        return reply
+
+    return set_param
+
+
+def attach_bus(cfg: BusConfig, vehicle: Vehicle, autopilot: Any, loop: Any) -> ZenohBus:
+    """Open the bus for a live vehicle and add its tasks to `loop` (before `loop.run`); close() it after.
+
+    Commands are drained on the same divider and phase as the MAVLink links are polled (POLL_S), so a
+    command sent either way between two lockstep runs takes effect on the same tick.
+    """
+    info = {
+        "config": vehicle.cfg.source,
+        "dt_s": vehicle.dt,
+        "mavlink_links": list(getattr(autopilot, "urls", [])),
+        "mass_kg": vehicle.cfg.vehicle.mass,
+        "frames": "world ENU, body FLU, SI",
+    }
+    bus = ZenohBus(cfg, autopilot.sysid, vehicle.dt, info).start()
+    vb = VehicleBus(bus, vehicle, mavlink_set_param(vehicle, autopilot), lambda: loop.stats)
+    # Loop has no public way to add a task after construction; its task tuple is read when run() starts.
+    loop._tasks = (*loop._tasks, *vb.tasks(max(1, round(POLL_S / vehicle.dt))))
+    return bus
+
+
+def start_bus(args: Any, vehicle: Vehicle, autopilot: Any, loop: Any) -> ZenohBus | None:
+    """`vfc run`: the bus of the --zenoh-* options, or None (no session at all) when none was given."""
+    from vfc.bus.options import bus_config, given
+
+    if not given(args):
+        return None
+    return attach_bus(bus_config(args), vehicle, autopilot, loop)

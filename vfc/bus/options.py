@@ -1,0 +1,54 @@
+"""The `--zenoh-*` command-line options, shared by `vfc run`, `vfc swarm`, `vfc router` and `ground`.
+
+`vfc run` without any of them opens no Zenoh session at all (no socket, no scouting). With any of them
+it opens one session: peer mode unless told, listening only where `--zenoh-listen` says, connecting only
+where `--zenoh-connect` says, multicast scouting off unless `--zenoh-multicast`.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from vfc.bus.zenoh_backend import DEFAULT_ROUTER_ENDPOINT, MODES, BusConfig
+
+_KEYS = ("zenoh_mode", "zenoh_listen", "zenoh_connect", "zenoh_config", "zenoh_namespace", "zenoh_multicast")
+
+
+def add_zenoh_options(p: argparse.ArgumentParser, rates: bool = False) -> None:
+    g = p.add_argument_group("Zenoh bus (docs/bus.md)")
+    g.add_argument("--zenoh-mode", choices=MODES, default=None, help="peer (default) or client")
+    g.add_argument(
+        "--zenoh-listen", action="append", default=[], metavar="ENDPOINT", help="e.g. tcp/127.0.0.1:7448"
+    )
+    g.add_argument(
+        "--zenoh-connect", action="append", default=[], metavar="ENDPOINT", help="e.g. tcp/127.0.0.1:7447"
+    )
+    g.add_argument("--zenoh-config", default=None, metavar="FILE", help="a Zenoh JSON5 config file")
+    g.add_argument("--zenoh-namespace", default="", metavar="NS", help="prefix every key with NS/")
+    g.add_argument("--zenoh-multicast", action="store_true", help="enable multicast scouting (off)")
+    if rates:
+        g.add_argument(
+            "--zenoh-state-rate", type=float, default=100.0, metavar="HZ", help="state records per second"
+        )
+
+
+def given(args: argparse.Namespace) -> bool:
+    """Did the user pass any --zenoh-* option (other than the rate)?"""
+    return any(getattr(args, k, None) for k in _KEYS)
+
+
+def bus_config(args: argparse.Namespace, client_default: bool = False) -> BusConfig:
+    """The BusConfig of the options; with client_default, no endpoint means a client of the local router."""
+    mode, connect = args.zenoh_mode, tuple(args.zenoh_connect)
+    listen = tuple(args.zenoh_listen)
+    if client_default and not (connect or listen or args.zenoh_config):
+        mode, connect = mode or "client", (DEFAULT_ROUTER_ENDPOINT,)
+    return BusConfig(
+        mode=mode,
+        listen=listen,
+        connect=connect,
+        config_file=args.zenoh_config,
+        namespace=args.zenoh_namespace,
+        multicast=args.zenoh_multicast,
+        state_rate_hz=getattr(args, "zenoh_state_rate", 100.0),
+    )
