@@ -157,7 +157,9 @@ def analyse(cols: Cols, meta: dict) -> dict:
     t0, t1 = meta.get("t0"), meta.get("t1")
     if meta.get("kind") == "step":
         out["table3"] = step_metrics(cols, meta)
-    out["tracking"] = tracking(cols, t0, t1)
+        out["tracking"] = {"samples": 0}  # a step has no path to track: Table 3 says how it went
+    else:
+        out["tracking"] = tracking(cols, t0, t1)
     out["effort"] = effort(cols, tau_h, tau_b, t0, t1)
     return out
 

@@ -1,5 +1,6 @@
 """`ground`: ground-station commands. `ground metrics DIR` recomputes Table 3 from a telemetry.csv;
-`ground sweep --out docs/figures` runs the reproduction study (ground/study.py)."""
+`ground sweep --out docs/figures` runs the reproduction study (ground/study.py); fly, mission, disturb,
+record, report and demo talk to a vehicle over MAVLink (ground/commands.py, docs/ground.md)."""
 
 from __future__ import annotations
 
@@ -53,6 +54,9 @@ def main(argv: list[str] | None = None) -> int:
     )
     sw.add_argument("--no-doc", action="store_true", help="do not touch the document")
     sw.set_defaults(func=_sweep)
+    from ground import commands  # fly, mission, disturb, record, report, demo (docs/ground.md)
+
+    commands.register(sub)
     args = ap.parse_args(argv)
     return int(args.func(args))
 

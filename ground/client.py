@@ -107,7 +107,10 @@ class Vehicle:
         self._stream_period_s = 0.05
         self._stream_next_vt = -math.inf
         self.last_setpoint: Setpoint | None = None
+        self.takeoff_alt_m = math.nan  # the height of the last take-off asked for, m above home
         self._mavlink: Any = None
+        self._systime_pending = False
+        self._systime_reply: Any = None
 
     # ---- connection -------------------------------------------------------------------------------
     def __enter__(self) -> Vehicle:
@@ -180,6 +183,10 @@ class Vehicle:
         self.msgs[kind] = msg
         if kind == "COMMAND_ACK":
             self._acks[msg.command] = msg
+            if msg.command == CMD_REQUEST_MESSAGE:
+                self._systime_pending = True
+        elif kind == "SYSTEM_TIME" and self._systime_pending:
+            self._systime_reply, self._systime_pending = msg, False
         elif kind == "STATUSTEXT":
             text = msg.text if isinstance(msg.text, str) else msg.text.decode(errors="replace")
             text = text.rstrip("\x00")
@@ -339,6 +346,7 @@ class Vehicle:
         if alt_m is not None:
             self.set_param("MIS_TAKEOFF_ALT", alt_m)
         target = alt_m if alt_m is not None else self.get_param("MIS_TAKEOFF_ALT")
+        self.takeoff_alt_m = target
         if not self.armed:
             self.arm()
         self.command(CMD_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan, math.nan, name="takeoff")
@@ -548,6 +556,32 @@ class Vehicle:
             items.append(MissionItem.from_mavlink(self._retry(item, ask, timeout_s, f"mission item {seq}")))
         mv.mission_ack_send(self.sysid, self.compid, 0, mission_type)
         return items
+
+    def command_dated(
+        self, cmd: int, *params: float, name: str | None = None, timeout_s: float = 3.0
+    ) -> float:
+        """command() that also says when the vehicle ran it: the command and REQUEST_MESSAGE SYSTEM_TIME
+        go out back to back (the vehicle reads both in one poll of its links); returns that vehicle time."""
+        p = [float(v) for v in params] + [0.0] * (7 - len(params))
+        self._acks.pop(cmd, None)
+        self.conn.mav.command_long_send(self.sysid, self.compid, cmd, 0, *p)
+        t = self.vehicle_time_now(timeout_s)
+        if cmd not in self._acks or self._acks[cmd].result == 5:  # lost or slow: resend (deduplicated)
+            self.command(cmd, *params, timeout_s=timeout_s, name=name)
+        elif self._acks[cmd].result != 0:
+            ack = self._acks[cmd]
+            raise CommandRejected(name or f"MAV_CMD {cmd}", RESULTS.get(ack.result, str(ack.result)),
+                                  self.texts[-1][1] if self.texts else "")  # fmt: skip
+        return t
+
+    def vehicle_time_now(self, timeout_s: float = 3.0) -> float:
+        """The vehicle's time when it handles our next message, s: REQUEST_MESSAGE SYSTEM_TIME and the
+        time_boot_ms of the SYSTEM_TIME it answers with (right after its COMMAND_ACK). Sent right after a
+        setpoint or command, it dates when the vehicle took that (to one poll of its links)."""
+        self._systime_reply, self._systime_pending = None, False
+        self.command(CMD_REQUEST_MESSAGE, 2, timeout_s=timeout_s, name="REQUEST_MESSAGE SYSTEM_TIME")
+        m = self.wait(lambda: self._systime_reply, timeout_s, "SYSTEM_TIME after REQUEST_MESSAGE")
+        return m.time_boot_ms / 1000.0
 
     def home(self, timeout_s: float = 3.0) -> tuple[float, float, float]:
         """(lat deg, lon deg, alt m AMSL) of HOME_POSITION (asked for with REQUEST_MESSAGE if not seen)."""

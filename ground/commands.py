@@ -1,0 +1,457 @@
+"""The `ground` subcommands that talk to a vehicle: fly, mission, disturb, record, report (and demo, in
+ground/demo.py). Each does one task: connect (`--connect`, a pymavlink connection string), wait for a
+heartbeat and a valid position, act, and on any failure leave the vehicle in Hold (or landing) and exit 1
+with one clear line. Units and frames are those of the config: world ENU, SI, body FLU.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from ground import trajectories as tj
+from ground.client import (
+    CMD_INJECT_FAILURE,
+    CMD_USER_1,
+    CMD_USER_2,
+    CMD_USER_3,
+    DEFAULT_URL,
+    Setpoint,
+    Vehicle,
+)
+from ground.errors import FileFormatError, FlightError, GroundError
+
+# Streams raised for a recording (message id: LOCAL_POSITION_NED, ATTITUDE, ACTUATOR_OUTPUT_STATUS).
+RECORD_STREAMS = (32, 30, 375)
+
+
+class Progress:
+    """One status line, rewritten in place on a terminal, printed now and then otherwise."""
+
+    def __init__(self, stream: Any = None, every_s: float = 2.0) -> None:
+        self.out = stream or sys.stderr
+        self.tty = hasattr(self.out, "isatty") and self.out.isatty()
+        self.every_s = every_s if not self.tty else 0.1
+        self._last = -math.inf
+        self._width = 0
+
+    def update(self, text: str, force: bool = False) -> None:
+        now = time.monotonic()
+        if not force and now - self._last < self.every_s:
+            return
+        self._last = now
+        if self.tty:
+            self.out.write("\r" + text.ljust(self._width))
+            self._width = len(text)
+        else:
+            self.out.write(text + "\n")
+        self.out.flush()
+
+    def line(self, text: str) -> None:
+        """A line that stays (ends any status line first)."""
+        if self.tty and self._width:
+            self.out.write("\r" + " " * self._width + "\r")
+            self._width = 0
+        self.out.write(text + "\n")
+        self.out.flush()
+
+
+def _status(v: Vehicle, head: str) -> str:
+    p = v.pose()
+    pos = "" if p is None else "pos ({:.2f}, {:.2f}, {:.2f}) m".format(*p.pos_enu_m)
+    sp = v.last_setpoint
+    err = ""
+    if p is not None and sp is not None and v.mode == "OFFBOARD":
+        err = f"  error {math.dist(p.pos_enu_m, sp.pos_enu_m):.3f} m"
+    return f"{head}  t {v.vtime_s or 0:.2f} s  {v.mode}  {pos}{err}"
+
+
+# ---- procedures shared by the subcommands and the demo ---------------------------------------------
+def connect(url: str, timeout_s: float, progress: Progress | None = None) -> Vehicle:
+    v = Vehicle(url, on_text=(lambda t: progress.line(f"vehicle: {t}")) if progress else None)
+    v.connect(timeout_s)
+    v.wait_ready(timeout_s)
+    return v
+
+
+def airborne(v: Vehicle, alt_m: float | None, progress: Progress) -> tuple[tuple[float, float, float], float]:
+    """Take off when on the ground; returns the hold point (ENU) and yaw to start a flight from: the
+    take-off goal (home x, y at the take-off height), or where the vehicle is when already flying."""
+    p = v.require_pose()
+    if v.in_air():
+        return p.pos_enu_m, p.yaw_rad
+    x, y, _ = p.pos_enu_m
+    progress.line(f"ground: taking off from ({x:.2f}, {y:.2f})")
+    v.takeoff(alt_m)
+    return (x, y, v.takeoff_alt_m), p.yaw_rad
+
+
+def hold_offboard(v: Vehicle, origin: tuple[float, float, float], yaw: float, rate_hz: float) -> None:
+    """Stream a position setpoint at origin and enter OFFBOARD."""
+    v.start_offboard(Setpoint(origin, None, None, yaw), rate_hz)
+
+
+def fly(
+    v: Vehicle, traj: tj.Trajectory, rate_hz: float, progress: Progress, settle_s: float = 1.0,
+    at: Callable[[float], None] | None = None,
+) -> tuple[float, float]:  # fmt: skip
+    """Fly traj in OFFBOARD from now; returns (t0, t1) in vehicle time: the start (as the vehicle dates
+    it, SYSTEM_TIME) and the end of the trajectory. `at(t)` is called every poll with t from t0."""
+    v.check_offboard()
+    v.stream(lambda _t: traj.sample(0.0), rate_hz)  # the first setpoint goes out now
+    t0 = v.vehicle_time_now()
+    v.stream(lambda vt: traj.sample(vt - t0), rate_hz)
+    t1 = t0 + traj.duration_s
+    end = t1 + settle_s
+
+    def step() -> bool:
+        v.check_offboard()
+        t = (v.vtime_s or t0) - t0
+        if at is not None:
+            at(t)
+        progress.update(_status(v, f"{traj.name} {min(t, traj.duration_s):5.1f}/{traj.duration_s:.1f} s"))
+        return (v.vtime_s or 0.0) >= end
+
+    v.wait(step, end - t0 + 5.0, f"flying {traj.name}")
+    return t0, t1
+
+
+def make_trajectory(
+    args: argparse.Namespace, origin: tuple[float, float, float], yaw: float
+) -> tj.Trajectory:
+    k = args.kind
+    if k == "step":
+        return tj.step(origin, (args.dx, args.dy, args.dz), yaw, args.dyaw, args.hold)
+    if k == "square":
+        return tj.square(origin, args.side, args.speed, yaw)
+    if k == "circle":
+        return tj.circle(origin, args.radius, args.period, args.laps, yaw, args.ramp)
+    if k == "figure8":
+        return tj.figure8(origin, args.size, args.period, args.laps, yaw, args.ramp)
+    return tj.read_csv(args.file, origin, relative=not args.absolute)
+
+
+class Recording:
+    """A tlog of everything while open, raised telemetry rates, and on close telemetry.csv + flight.json."""
+
+    def __init__(self, v: Vehicle, out: Path, rate_hz: float) -> None:
+        from ground.recorder import TlogWriter
+
+        self.v = v
+        self.out = out
+        out.mkdir(parents=True, exist_ok=True)
+        self.tlog = TlogWriter(out / "flight.tlog")
+        self.tlog.attach(v)
+        self.meta: dict[str, Any] = {}
+        for msg_id in RECORD_STREAMS:
+            v.set_message_interval(msg_id, rate_hz)
+        try:
+            self.meta["tau_h"] = v.get_param("SCN_TAU_H")
+            self.meta["tau_b"] = v.get_param("SCN_TAU_B")
+        except GroundError:
+            pass  # not a vfc vehicle: no torque bounds in the report
+
+    def close(self) -> int:
+        from ground.recorder import tlog_to_csv
+
+        self.v.on_message = None
+        self.tlog.close()
+        n = tlog_to_csv(self.out / "flight.tlog", self.out / "telemetry.csv")
+        (self.out / "flight.json").write_text(json.dumps(self.meta, indent=2) + "\n")
+        return n
+
+
+# ---- subcommand handlers ---------------------------------------------------------------------------
+def _guard(args: argparse.Namespace, body: Callable[[Vehicle, Progress], int]) -> int:
+    """Connect, run body, and on any GroundError make the vehicle safe and say so in one line."""
+    progress = Progress()
+    v: Vehicle | None = None
+    try:
+        v = connect(args.connect, args.timeout, progress)
+        return body(v, progress)
+    except (GroundError, ValueError) as exc:
+        safe = v.make_safe() if v is not None and v.conn is not None else "no vehicle"
+        progress.line(f"ground {args.command}: {exc}; {safe}")
+        return 1
+    except KeyboardInterrupt:
+        safe = v.make_safe() if v is not None and v.conn is not None else "no vehicle"
+        progress.line(f"ground {args.command}: interrupted; {safe}")
+        return 130
+    finally:
+        if v is not None:
+            v.close()
+
+
+def _fly(args: argparse.Namespace) -> int:
+    def body(v: Vehicle, progress: Progress) -> int:
+        origin, yaw = airborne(v, args.alt, progress)
+        traj = make_trajectory(args, origin, yaw)  # before OFFBOARD: a bad file fails on the ground
+        rec = Recording(v, Path(args.record), args.record_rate) if args.record else None
+        hold_offboard(v, origin, yaw, args.rate)
+        t0, t1 = fly(v, traj, args.rate, progress)
+        if args.land:
+            progress.line("ground fly: landing")
+            v.land()
+        else:
+            v.hold()
+        if rec is not None:
+            rec.meta.update(title=f"ground fly {traj.name}", t0=t0, t1=t1, trajectory=traj.name)
+            if traj.feedforward:
+                rec.meta["kind"] = "trajectory"
+            else:
+                sp = traj.sample(0.0)
+                rec.meta.update(kind="step", target_enu=list(sp.pos_enu_m), yaw_d=sp.yaw_rad)
+            n = rec.close()
+            progress.line(f"ground fly: recorded {n} rows in {args.record}")
+        p = v.require_pose()
+        progress.line(f"ground fly: {traj.name} done at t {v.vtime_s:.2f} s, at ({p.pos_enu_m[0]:.2f}, "
+                      f"{p.pos_enu_m[1]:.2f}, {p.pos_enu_m[2]:.2f}) m, {v.mode}")  # fmt: skip
+        return 0
+
+    return _guard(args, body)
+
+
+def _mission(args: argparse.Namespace) -> int:
+    from ground import missionfile as mf
+
+    if args.action != "clear" and not args.file:
+        print(f"ground mission {args.action}: name the mission file", file=sys.stderr)
+        return 2
+    if args.action in ("upload", "fly"):
+        try:
+            mission = mf.read_mission(args.file)
+        except FileFormatError as exc:
+            print(f"ground mission: {exc}", file=sys.stderr)
+            return 1
+
+    def body(v: Vehicle, progress: Progress) -> int:
+        if args.action == "clear":
+            v.upload_mission([])
+            progress.line("ground mission: cleared")
+            return 0
+        if args.action == "download":
+            items = v.download_mission()
+            mf.write_mission(args.file, mf.Mission(tuple(items), v.home()))
+            progress.line(f"ground mission: downloaded {len(items)} items to {args.file}")
+            return 0
+        items = list(mission.items)
+        v.upload_mission(items)
+        progress.line(f"ground mission: uploaded {len(items)} items from {args.file}")
+        if args.action == "upload":
+            return 0
+        if not items:
+            raise FlightError("the mission is empty")
+        v.reached.clear()
+        if not v.armed:
+            v.arm()
+        v.set_mode("MISSION")
+        last = len(items) - 1
+        ends_landed = items[-1].command in (mf.NAV_LAND, mf.NAV_RTL)
+
+        def done() -> bool:
+            if v.mode not in ("MISSION", "RTL", "LAND") and v.armed:
+                raise FlightError(f"vehicle left MISSION for {v.mode}")
+            cur = v.msgs.get("MISSION_CURRENT")
+            seq = cur.seq if cur is not None else 0
+            progress.update(_status(v, f"mission item {seq}/{last}"))
+            if ends_landed:
+                return last in v.reached and not v.armed
+            return last in v.reached
+
+        v.wait(done, args.mission_timeout, "mission")
+        if v.armed:
+            v.hold()
+        progress.line(f"ground mission: flown, {len(set(v.reached))} items reached, t {v.vtime_s:.2f} s, "
+                      f"{'disarmed' if not v.armed else v.mode}")  # fmt: skip
+        return 0
+
+    return _guard(args, body)
+
+
+def disturbance_command(args: argparse.Namespace) -> tuple[int, tuple[float, ...], str]:
+    """(MAV_CMD, params, description) of a `ground disturb` request, converted from config units/frames."""
+    k = args.kind
+    if k == "force":  # world ENU N -> USER_1 north, east, down
+        return CMD_USER_1, (args.fy, args.fx, -args.fz, args.duration), (
+            f"force pulse ({args.fx:g}, {args.fy:g}, {args.fz:g}) N ENU for {args.duration:g} s")  # fmt: skip
+    if k == "torque":  # body FLU N m -> USER_2 body FRD
+        what = f"torque pulse ({args.tx:g}, {args.ty:g}, {args.tz:g}) N m FLU for {args.duration:g} s"
+        return CMD_USER_2, (args.tx, -args.ty, -args.tz, args.duration), what
+    if k == "rotor":
+        d = tuple(args.d) if len(args.d) == 4 else (args.d[0],) * 4
+        return CMD_USER_3, (*d, args.duration), f"rotor torques {d} N m for {args.duration:g} s"
+    if k == "motor":
+        return CMD_INJECT_FAILURE, (101, 0 if args.restore else 1, args.motor), (
+            f"motor {args.motor or 'all'} {'restored' if args.restore else 'off'}")  # fmt: skip
+    raise ValueError(k)
+
+
+def _disturb(args: argparse.Namespace) -> int:
+    if args.kind == "rotor" and len(args.d) not in (1, 4):
+        print("ground disturb: rotor: give one torque (all rotors) or four", file=sys.stderr)
+        return 2
+
+    def body(v: Vehicle, progress: Progress) -> int:
+        if args.kind == "wind":
+            for axis, val in zip("XYZ", (args.x, args.y, args.z)):
+                v.set_param(f"SCN_WIND_{axis}", val)
+            progress.line(f"ground disturb: steady wind ({args.x:g}, {args.y:g}, {args.z:g}) m/s ENU set")
+            return 0
+        cmd, params, what = disturbance_command(args)
+        t = v.command_dated(cmd, *params, name=f"disturb {args.kind}")
+        progress.line(f"ground disturb: {what}, at vehicle time {t:.3f} s")
+        return 0
+
+    return _guard(args, body)
+
+
+def _record(args: argparse.Namespace) -> int:
+    def body(v: Vehicle, progress: Progress) -> int:
+        out = Path(args.out)
+        rec = Recording(v, out, args.rate)
+        t0 = v.vehicle_time_now()
+        end = t0 + args.duration
+
+        def done() -> bool:
+            progress.update(_status(v, f"recording {(v.vtime_s or t0) - t0:5.1f}/{args.duration:g} s"))
+            return (v.vtime_s or 0.0) >= end
+
+        try:
+            v.wait(done, args.duration + 5.0, "recording")
+        except KeyboardInterrupt:
+            progress.line("ground record: stopped")
+        rec.meta.update(kind="recording", title="ground record", t0=t0, t1=v.vtime_s)
+        n = rec.close()
+        progress.line(f"ground record: {n} rows from t {t0:.2f} s: {out}/flight.tlog, {out}/telemetry.csv")
+        return 0
+
+    return _guard(args, body)
+
+
+def _report(args: argparse.Namespace) -> int:
+    from ground import analysis
+    from ground.recorder import tlog_to_csv
+
+    d = Path(args.dir)
+    if not (d / "telemetry.csv").is_file():
+        if not (d / "flight.tlog").is_file():
+            print(f"ground report: {d}: no telemetry.csv or flight.tlog there", file=sys.stderr)
+            return 2
+        tlog_to_csv(d / "flight.tlog", d / "telemetry.csv")
+    try:
+        res = analysis.report(d)
+    except (ValueError, KeyError, FileFormatError) as exc:
+        print(f"ground report: {d}: {exc}", file=sys.stderr)
+        return 1
+    print(summary(res))
+    print(f"ground report: wrote {d}/report.md, metrics.json and plots")
+    return 0
+
+
+def summary(res: dict) -> str:
+    """Two lines of what a report found."""
+    parts = []
+    t3 = res.get("table3")
+    if t3:
+        st = ", ".join(
+            f"{a} {t3[a]['settling_time_s']:.3f} s" if t3[a]["settling_time_s"] is not None else f"{a} never"
+            for a in ("x", "y", "z", "yaw")
+        )
+        parts.append(f"settling {st}; Table 3 {'met' if t3['pass'] else 'NOT met'}")
+    tr = res.get("tracking", {})
+    if tr.get("samples"):
+        parts.append(f"tracking RMSE {tr['rmse_3d_m'] * 100:.2f} cm (max {tr['max_error_m'] * 100:.2f} cm)")
+    return "ground report: " + "; ".join(parts) if parts else "ground report: no metrics"
+
+
+# ---- argument parsing ------------------------------------------------------------------------------
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--connect", default=DEFAULT_URL, help=f"pymavlink connection string (default {DEFAULT_URL})"
+    )
+    p.add_argument("--timeout", type=float, default=10.0, help="seconds to wait for the vehicle (default 10)")
+
+
+def register(sub: Any) -> None:
+    """Add fly, mission, disturb, record, report and demo to the `ground` subparsers."""
+    f = sub.add_parser("fly", help="fly a trajectory in OFFBOARD (takes off first when on the ground)")
+    _common(f)
+    f.add_argument("--alt", type=float, default=None, help="take-off height, m (default: MIS_TAKEOFF_ALT)")
+    f.add_argument("--rate", type=float, default=20.0, help="setpoint rate, Hz of vehicle time (default 20)")
+    f.add_argument("--land", action="store_true", help="land at the end (default: Hold)")
+    f.add_argument("--record", metavar="DIR", help="record the flight into DIR (then `ground report DIR`)")
+    f.add_argument("--record-rate", type=float, default=100.0, help="telemetry rate when recording, Hz")
+    kinds = f.add_subparsers(dest="kind", required=True)
+    s = kinds.add_parser("step", help="a position/yaw step (offsets from the hold point)")
+    s.add_argument("--dx", type=float, default=0.5, help="m east (default 0.5, the paper's)")
+    s.add_argument("--dy", type=float, default=0.8, help="m north (default 0.8)")
+    s.add_argument("--dz", type=float, default=1.0, help="m up (default 1.0)")
+    s.add_argument("--dyaw", type=float, default=0.1, help="rad (default 0.1)")
+    s.add_argument("--hold", type=float, default=10.0, help="s to hold the step (default 10)")
+    q = kinds.add_parser("square", help="a horizontal square: east, north, west, south")
+    q.add_argument("--side", type=float, default=2.0, help="m (default 2)")
+    q.add_argument("--speed", type=float, default=0.5, help="m/s (default 0.5)")
+    for name, helptext, size, default in (
+        ("circle", "a horizontal circle through the hold point", "--radius", 1.0),
+        ("figure8", "a lemniscate of Gerono through the hold point", "--size", 2.0),
+    ):
+        c = kinds.add_parser(name, help=helptext)
+        c.add_argument(size, type=float, default=default, help=f"m (default {default:g})")
+        c.add_argument("--period", type=float, default=8.0, help="s per lap (default 8)")
+        c.add_argument("--laps", type=float, default=1.0, help="laps (default 1)")
+        c.add_argument("--ramp", type=float, default=2.0, help="s to speed up and slow down (default 2)")
+    w = kinds.add_parser("csv", help="waypoints from a CSV: t,x,y,z[,yaw] (s, m ENU, rad)")
+    w.add_argument("file")
+    w.add_argument("--absolute", action="store_true", help="points are positions, not offsets")
+    f.set_defaults(func=_fly)
+
+    m = sub.add_parser("mission", help="upload, download, clear or fly a mission (.plan or QGC WPL 110)")
+    _common(m)
+    m.add_argument("action", choices=("upload", "download", "fly", "clear"))
+    m.add_argument("file", nargs="?", default="", help=".plan or waypoint text file")
+    m.add_argument("--mission-timeout", type=float, default=300.0, help="s of vehicle time for `fly`")
+    m.set_defaults(func=_mission)
+
+    d = sub.add_parser("disturb", help="inject a disturbance (config units: ENU N, FLU N m, m/s)")
+    _common(d)
+    dk = d.add_subparsers(dest="kind", required=True)
+    fp = dk.add_parser("force", help="force pulse on the body, world ENU (scenario.pulse_f*)")
+    for a in ("fx", "fy", "fz"):
+        fp.add_argument(f"--{a}", type=float, default=1.304, help="N (default 1.304)")
+    tp = dk.add_parser("torque", help="torque pulse about the body axes, FLU (scenario.pulse_t*)")
+    for a in ("tx", "ty", "tz"):
+        tp.add_argument(f"--{a}", type=float, default=0.0, help="N m")
+    rp = dk.add_parser("rotor", help="torque d_i on the rotors (scenario.pulse_rotor)")
+    rp.add_argument("--d", type=float, nargs="+", default=[0.01], help="N m: one for all rotors, or four")
+    for p, default in ((fp, 0.1), (tp, 0.1), (rp, 0.0)):
+        p.add_argument(
+            "--duration", type=float, default=default, help=f"s (default {default:g}; rotor 0: steady)"
+        )
+    wp = dk.add_parser("wind", help="steady wind, world ENU (scenario.wind_*; parameters SCN_WIND_*)")
+    for a in ("x", "y", "z"):
+        wp.add_argument(f"--{a}", type=float, default=0.0, help="m/s")
+    mp = dk.add_parser("motor", help="motor failure (MAV_CMD_INJECT_FAILURE)")
+    mp.add_argument("--motor", type=int, default=1, help="1..4, 0: all (default 1)")
+    mp.add_argument("--restore", action="store_true", help="end the failure")
+    d.set_defaults(func=_disturb)
+
+    r = sub.add_parser("record", help="record a .tlog and a vehicle-time telemetry CSV")
+    _common(r)
+    r.add_argument("--out", required=True, help="folder (created)")
+    r.add_argument("--duration", type=float, default=30.0, help="s of vehicle time (default 30)")
+    r.add_argument("--rate", type=float, default=100.0, help="telemetry rate asked for, Hz (default 100)")
+    r.set_defaults(func=_record)
+
+    rp2 = sub.add_parser("report", help="metrics, plots and report.md of a recording folder")
+    rp2.add_argument("dir")
+    rp2.set_defaults(func=_report)
+
+    from ground import demo
+
+    demo.register(sub)
