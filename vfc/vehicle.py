@@ -30,6 +30,8 @@ MAX_ACC_MPS2 = 50.0
 MAX_YAW_RAD = 4.0 * math.pi
 MAX_YAW_RATE_RADS = 20.0
 YAW_RATE_NAV_RADS = 1.5  # yaw rate of the navigator's own moves (take-off, missions, RTL)
+ACC_HOR_MPS2 = 1.0  # acceleration limit of the navigator's horizontal reference
+ACC_VER_MPS2 = 1.0  # and of its vertical one
 
 
 class Mode(enum.Enum):
@@ -175,6 +177,7 @@ class Vehicle:
         x = self.plant.x
         self.sp = Setpoint((x[0], x[1], x[2]), x[8])
         self._ref = [x[0], x[1], x[2]]
+        self._ref_vel = [0.0, 0.0, 0.0]
         self._goal = (x[0], x[1], x[2])
         self._yaw_ref = x[8]
         self._goal_yaw = x[8]
@@ -420,6 +423,7 @@ class Vehicle:
             self.ctrl.reset(self.plant.x)
         x = self.plant.x
         self._ref = [x[0], x[1], x[2]]
+        self._ref_vel = [0.0, 0.0, 0.0]
         self._goal = (x[0], x[1], x[2])
         self._yaw_ref = self._goal_yaw = x[8]
         self._notice(Severity.INFO, "Armed" + (" (forced)" if force else ""))
@@ -477,6 +481,7 @@ class Vehicle:
         elif mode is Mode.OFFBOARD:
             self._ob_vel = [x[3], x[4], x[5]]
         self._ref = [x[0], x[1], x[2]]
+        self._ref_vel = [x[3], x[4], x[5]]
         self._yaw_ref = x[8]
 
     def _go(self, goal: tuple[float, float, float], yaw: float | None = None) -> None:
@@ -639,6 +644,7 @@ class Vehicle:
         ):
             x = self.plant.x
             self._ref = [x[0], x[1], x[2]]
+            self._ref_vel = [0.0, 0.0, 0.0]
             self._ob_vel = [x[3], x[4], x[5]]
         self._ob = sp
         return ACCEPTED
@@ -754,6 +760,7 @@ class Vehicle:
         self._still_since = None
         x = self.plant.x
         self._ref = [x[0], x[1], 0.0]
+        self._ref_vel = [0.0, 0.0, 0.0]
         self.sp = Setpoint((x[0], x[1], 0.0), self.sp.yaw_rad)
         self._notice(Severity.INFO, "Landing detected")
         if self.mode is Mode.MISSION and self._phase == "descend":
@@ -772,33 +779,45 @@ class Vehicle:
             self.disarm(why="no takeoff")
 
     def _shape(self, dtn: float, x: tuple[float, ...]) -> None:
-        """Move the reference toward the goal at the cruise/climb/descent speeds, velocity fed forward."""
+        """Move the reference toward the goal: speed limited (cruise, climb, descent), acceleration limited
+        (ACC_HOR_MPS2, ACC_VER_MPS2) and braking in time, velocity and acceleration fed forward."""
         f = self.cfg.flight
-        r = self._ref
+        r, v = self._ref, self._ref_vel
         gx, gy, gz = self._goal
+        vx0, vy0, vz0 = v
+        # Horizontal: a velocity toward the goal that can still brake, reached at bounded acceleration.
         dx, dy = gx - r[0], gy - r[1]
         d = math.hypot(dx, dy)
-        v = self.speed_mps
-        if d <= v * dtn:
-            r[0], r[1], vx, vy = gx, gy, 0.0, 0.0
-        else:
-            vx, vy = dx / d * v, dy / d * v
-            r[0] += vx * dtn
-            r[1] += vy * dtn
+        want = min(self.speed_mps, math.sqrt(2.0 * ACC_HOR_MPS2 * d))
+        wx, wy = (dx / d * want, dy / d * want) if d > 1e-9 else (0.0, 0.0)
+        ex, ey = wx - vx0, wy - vy0
+        e = math.hypot(ex, ey)
+        step = ACC_HOR_MPS2 * dtn
+        if e > step:
+            ex, ey = ex / e * step, ey / e * step
+        v[0], v[1] = vx0 + ex, vy0 + ey
+        r[0] += v[0] * dtn
+        r[1] += v[1] * dtn
+        if math.hypot(gx - r[0], gy - r[1]) < 2e-3 and math.hypot(v[0], v[1]) < 2e-2:
+            r[0], r[1], v[0], v[1] = gx, gy, 0.0, 0.0
+        # Vertical, the same with the climb or descent speed.
         dz = gz - r[2]
         if dz >= 0.0:
             vzm = f.climb_speed
         else:
             vzm = f.land_speed if (r[2] < 2.0 and self._going_down()) else f.descent_speed
-        if abs(dz) <= vzm * dtn:
-            r[2], vz = gz, 0.0
-        else:
-            vz = math.copysign(vzm, dz)
-            r[2] += vz * dtn
+        want = math.copysign(min(vzm, math.sqrt(2.0 * ACC_VER_MPS2 * abs(dz))), dz)
+        ez = want - vz0
+        step = ACC_VER_MPS2 * dtn
+        v[2] = vz0 + (ez if abs(ez) <= step else math.copysign(step, ez))
+        r[2] += v[2] * dtn
+        if abs(gz - r[2]) < 2e-3 and abs(v[2]) < 2e-2:
+            r[2], v[2] = gz, 0.0
         e = _wrap(self._goal_yaw - self._yaw_ref)
         step = YAW_RATE_NAV_RADS * dtn
         self._yaw_ref = self._goal_yaw if abs(e) <= step else _wrap(self._yaw_ref + math.copysign(step, e))
-        self.sp = Setpoint((r[0], r[1], r[2]), self._yaw_ref, (vx, vy, vz))
+        acc = ((v[0] - vx0) / dtn, (v[1] - vy0) / dtn, (v[2] - vz0) / dtn)
+        self.sp = Setpoint((r[0], r[1], r[2]), self._yaw_ref, (v[0], v[1], v[2]), acc)
 
     def _arrived(self, x: tuple[float, ...], radius: float) -> bool:
         g, r = self._goal, self._ref

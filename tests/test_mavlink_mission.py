@@ -1,0 +1,154 @@
+"""The mission protocol over loopback UDP in lockstep: round trips per mission type, and a flown mission."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+
+from vfc import config
+from vfc.mavlink.convert import Geo
+from vfc.mavlink.testing import LiveSim
+
+ROOT = Path(__file__).resolve().parents[1]
+CONSISTENT = config.load(ROOT / "configs" / "consistent.toml")
+GEO = Geo(CONSISTENT.flight.home_lat, CONSISTENT.flight.home_lon, CONSISTENT.flight.home_alt)
+ACCEPTED = 0
+NAV_WAYPOINT, NAV_LAND, NAV_TAKEOFF, NAV_RTL = 16, 21, 22, 20
+
+
+@pytest.fixture
+def sim():
+    s = LiveSim(CONSISTENT)
+    yield s
+    s.close()
+
+
+def _item(seq, command, frame, x, y, z, params=(0.0, 0.0, 0.0, math.nan), autocontinue=1):
+    return dict(
+        seq=seq, frame=frame, command=command, params=params, x=x, y=y, z=z, autocontinue=autocontinue
+    )
+
+
+def _wp(seq: int, east: float, north: float, up: float, accept: float = 0.0) -> dict:
+    lat, lon = GEO.e7(east, north)
+    return _item(seq, NAV_WAYPOINT, 6, lat, lon, up, (0.0, accept, 0.0, math.nan))
+
+
+def upload(sim: LiveSim, items: list[dict], mission_type: int = 0) -> int:
+    sim.mav.mission_count_send(1, 1, len(items), mission_type)
+    while True:
+        m = sim.wait("MISSION_REQUEST_INT", timeout_s=2.0) if items else None
+        if m is None:
+            break
+        it = items[m.seq]
+        sim.mav.mission_item_int_send(
+            1,
+            1,
+            it["seq"],
+            it["frame"],
+            it["command"],
+            0,
+            it["autocontinue"],
+            *it["params"],
+            it["x"],
+            it["y"],
+            it["z"],
+            mission_type,
+        )
+        if m.seq == len(items) - 1:
+            break
+    ack = sim.wait("MISSION_ACK", timeout_s=2.0, old=True)
+    assert ack.mission_type == mission_type
+    return ack.type
+
+
+def download(sim: LiveSim, mission_type: int = 0) -> list[dict]:
+    sim.mav.mission_request_list_send(1, 1, mission_type)
+    count = sim.wait("MISSION_COUNT", timeout_s=1.0)
+    assert count.mission_type == mission_type
+    out = []
+    for seq in range(count.count):
+        sim.mav.mission_request_int_send(1, 1, seq, mission_type)
+        m = sim.wait("MISSION_ITEM_INT", lambda m, seq=seq: m.seq == seq, timeout_s=1.0)
+        out.append(
+            _item(
+                m.seq,
+                m.command,
+                m.frame,
+                m.x,
+                m.y,
+                m.z,
+                (m.param1, m.param2, m.param3, m.param4),
+                m.autocontinue,
+            )
+        )
+    sim.mav.mission_ack_send(1, 1, 0, mission_type)
+    return out
+
+
+def _same(a: list[dict], b: list[dict]) -> bool:
+    def key(d):
+        return {
+            k: (tuple("nan" if math.isnan(p) else p for p in v) if k == "params" else v) for k, v in d.items()
+        }
+
+    return [key(x) for x in a] == [key(x) for x in b]
+
+
+def test_mission_upload_download_round_trip_per_type(sim):
+    lat, lon = GEO.e7(0.0, 0.0)
+    mission = [
+        _item(0, NAV_TAKEOFF, 6, lat, lon, 3.0),
+        _wp(1, 2.0, 1.0, 3.0, accept=0.375),
+        _item(2, NAV_WAYPOINT, 3, lat + 100, lon - 50, 4.5, (1.5, 0.5, 0.0, 90.0)),
+        _item(3, NAV_WAYPOINT, 5, lat, lon + 30, CONSISTENT.flight.home_alt + 3.0, (0.0, 0.0, 0.0, 0.0), 0),
+        _item(4, NAV_RTL, 2, 0, 0, 0.0),
+    ]
+    fence = [
+        _item(0, 5003, 6, lat + 1000, lon, 0.0, (4.0, 0.0, 0.0, 0.0)),
+        _item(1, 5003, 6, lat, lon + 1000, 0.0),
+    ]
+    assert upload(sim, mission) == ACCEPTED
+    assert upload(sim, fence, 1) == ACCEPTED
+    assert _same(download(sim), mission)
+    assert _same(download(sim, 1), fence)
+    assert download(sim, 2) == []
+    # Clearing one type leaves the others; a count of 0 clears too.
+    sim.mav.mission_clear_all_send(1, 1, 1)
+    assert sim.wait("MISSION_ACK", timeout_s=1.0).type == ACCEPTED
+    assert download(sim, 1) == [] and len(download(sim)) == len(mission)
+    assert upload(sim, [], 0) == ACCEPTED and download(sim) == []
+
+
+def test_mission_with_an_unsupported_command_is_refused(sim):
+    lat, lon = GEO.e7(0.0, 0.0)
+    assert upload(sim, [_item(0, 31, 6, lat, lon, 3.0)]) == 3  # NAV_LOITER_TO_ALT: MAV_MISSION_UNSUPPORTED
+    assert download(sim) == []
+
+
+def test_three_waypoint_mission_is_flown(sim):
+    lat, lon = GEO.e7(0.0, 0.0)
+    wps = [(2.0, 0.0, 3.0), (2.0, 2.0, 3.5), (0.0, 2.0, 3.0)]  # east, north, up
+    mission = [_item(0, NAV_TAKEOFF, 6, lat, lon, 3.0)]
+    mission += [_wp(i + 1, *w) for i, w in enumerate(wps)]
+    mission.append(_item(4, NAV_LAND, 6, 0, 0, 0.0))
+    assert upload(sim, mission) == ACCEPTED
+    assert sim.command(400, 1).result == ACCEPTED
+    assert sim.command(300, 0, 0).result == ACCEPTED
+    sim.wait("HEARTBEAT", lambda m: m.custom_mode == (4 << 16 | 4 << 24))
+    reached = []
+    for seq in range(5):
+        m = sim.wait("MISSION_ITEM_REACHED", lambda m, seq=seq: m.seq == seq, timeout_s=20.0, old=True)
+        reached.append(m.seq)
+        if 1 <= seq <= 3:
+            e, n, u = wps[seq - 1]
+            pos = sim.local_ned()
+            assert math.dist(pos, (n, e, -u)) < 0.35, (seq, pos)
+    assert reached == [0, 1, 2, 3, 4]
+    cur = sim.wait("MISSION_CURRENT")
+    assert cur.total == 5
+    sim.wait("HEARTBEAT", lambda m: not m.base_mode & 128, timeout_s=10.0)  # landed and disarmed itself
+    n, e, d = sim.local_ned()
+    assert abs(d) < 0.01 and math.hypot(n - 2.0, e - 0.0) < 0.3

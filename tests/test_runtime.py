@@ -1,0 +1,66 @@
+"""Clocks, the fixed-rate loop with its dividers, and its statistics."""
+
+from __future__ import annotations
+
+import pytest
+
+from vfc.runtime.clock import FastClock, WallClock, make_clock
+from vfc.runtime.loop import Loop, Task
+
+
+class FakeTime:
+    def __init__(self) -> None:
+        self.now = 0.0
+        self.slept = 0.0
+
+    def sleep(self, s: float) -> None:
+        self.slept += s
+        self.now += s
+
+
+def test_wall_clock_paces_by_deadline_and_catches_up_after_a_late_tick():
+    ft = FakeTime()
+    c = WallClock(2.0, sleep=ft.sleep, now=lambda: ft.now)
+    c.start(0.0)
+    assert c.wait_until(0.0) == 0.0
+    assert c.wait_until(1.0) == 0.0 and ft.now == pytest.approx(0.5)  # speed 2: 1 s sim in 0.5 s
+    ft.now += 0.3  # a slow tick
+    assert c.wait_until(1.2) == pytest.approx(0.2)  # late: runs at once
+    assert c.wait_until(1.4) == pytest.approx(0.1)  # still catching up, not dropped
+    assert c.wait_until(2.0) == 0.0 and ft.now == pytest.approx(1.0)  # back on the deadline grid
+
+
+def test_tasks_run_on_their_dividers_and_phases():
+    seen: dict[str, list[int]] = {"a": [], "b": []}
+    ticks = []
+    loop = Loop(
+        FastClock(),
+        0.001,
+        lambda: ticks.append(1),
+        [Task("a", 4, seen["a"].append), Task("b", 10, seen["b"].append, phase=3)],
+    )
+    loop.run(40)
+    assert len(ticks) == 40
+    assert seen["a"] == [4, 8, 12, 16, 20, 24, 28, 32, 36, 40]
+    assert seen["b"] == [3, 13, 23, 33]
+    loop.run_for(0.01)
+    assert loop.k == 50 and loop.stats.ticks == 50 and loop.stats.sim_s == pytest.approx(0.05)
+    with pytest.raises(ValueError):
+        Loop(FastClock(), 0.001, lambda: None, [Task("bad", 0, print)])
+
+
+def test_wall_clock_loop_keeps_real_time_and_counts_late_ticks():
+    loop = Loop(make_clock("1"), 0.001, lambda: None)
+    loop.run(200)
+    st = loop.stats
+    assert st.sim_s == pytest.approx(0.2)
+    assert st.rtf == pytest.approx(1.0, abs=0.1)
+    assert st.late_ticks <= st.ticks and "real-time factor" in st.line()
+
+
+def test_stop_ends_the_loop():
+    holder = {}
+    loop = Loop(FastClock(), 0.001, lambda: None, [Task("stop", 25, lambda k: holder["loop"].stop())])
+    holder["loop"] = loop
+    loop.run()
+    assert loop.k == 25

@@ -1,0 +1,106 @@
+"""The vehicle without any network: resting state, the scenario equals `vfc sim`, modes and failsafes."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+
+from vfc import config
+from vfc.scenario import Scenario
+from vfc.sim import simulate
+from vfc.vehicle import Landed, Mode, Motors, OffboardTarget, Result, Vehicle
+
+ROOT = Path(__file__).resolve().parents[1]
+CFG = config.load(ROOT / "configs" / "consistent.toml")
+
+
+def _run(v: Vehicle, s: float, each=None) -> None:
+    for _ in range(round(s / 0.02)):
+        if each:
+            each()
+        v.run_ticks(20)
+
+
+def test_disarmed_vehicle_rests_on_the_ground_with_rotors_stopped():
+    v = Vehicle(CFG)
+    _run(v, 1.0)
+    x = v.plant.x
+    assert x[2] == 0.0 and x[12:16] == (0.0, 0.0, 0.0, 0.0)
+    assert v.motors is Motors.OFF and v.landed is Landed.ON_GROUND
+
+
+def test_scenario_in_the_vehicle_is_vfc_sim_tick_for_tick():
+    v = Vehicle(CFG, Scenario.from_config(CFG).initial)
+    v.fly_scenario()
+    r = simulate(CFG, 6.0)
+    xs = [r.column(c) for c in ("x", "y", "z", "yaw")]
+    for k in range(6000):
+        x = v.plant.x
+        assert (x[0], x[1], x[2], x[8]) == (xs[0][k], xs[1][k], xs[2][k], xs[3][k]), k
+        v.tick()
+
+
+def test_auto_disarm_when_armed_on_the_ground_without_takeoff():
+    v = Vehicle(CFG)
+    assert v.arm().ok
+    _run(v, CFG.flight.disarm_preflight + 0.1)
+    assert not v.armed and "no takeoff" in " ".join(t for _, t in v.drain_notices())
+
+
+def test_takeoff_denied_unarmed_and_outside_fence():
+    v = Vehicle(CFG)
+    assert v.takeoff(None).result is Result.DENIED
+    v.arm()
+    assert v.takeoff(CFG.flight.fence_alt + 1.0).result is Result.DENIED
+    assert v.takeoff(math.nan).result is Result.DENIED
+
+
+def test_velocity_setpoints_fly_and_loss_goes_to_land_when_asked():
+    v = Vehicle(config.with_value(CFG, "COM_OBL_RC_ACT", "land"))
+    v.arm()
+    v.takeoff(None)
+    _run(v, 4.0)
+
+    def each():
+        v.offboard_setpoint(OffboardTarget(vel_enu_mps=(0.5, 0.0, 0.0), yaw_rate_rads=0.0))
+
+    _run(v, 0.6, each)
+    assert v.set_mode(Mode.OFFBOARD).ok
+    x0 = v.plant.x[0]
+    _run(v, 2.0, each)
+    assert v.plant.x[0] - x0 == pytest.approx(1.0, abs=0.15)  # 0.5 m/s east for 2 s
+    _run(v, 1.5)
+    assert v.mode is Mode.LAND
+    _run(v, 8.0)
+    assert v.landed is Landed.ON_GROUND and not v.armed
+
+
+def test_link_loss_failsafe_returns_home():
+    v = Vehicle(config.with_value(CFG, "NAV_DLL_ACT", "rtl"))
+    v.gcs_heartbeat()
+    v.arm()
+    v.takeoff(None)
+    _run(v, 4.0, v.gcs_heartbeat)
+    v.reposition((3.0, 0.0), None, None)
+    _run(v, 4.0, v.gcs_heartbeat)
+    assert v.plant.x[0] == pytest.approx(3.0, abs=0.1)
+    _run(v, CFG.flight.link_loss_t + 0.5)
+    assert v.mode is Mode.RTL
+    _run(v, 20.0)
+    assert math.hypot(v.plant.x[0], v.plant.x[1]) < 0.3 and not v.armed
+
+
+def test_nonfinite_setpoint_never_reaches_the_controller():
+    v = Vehicle(CFG)
+    v.arm()
+    before = v.sp
+    for bad in (
+        OffboardTarget((math.nan, 0.0, 1.0)),
+        OffboardTarget((0.0, 0.0, 1.0), yaw_rad=math.inf),
+        OffboardTarget(vel_enu_mps=(1e3, 0.0, 0.0)),
+    ):
+        assert v.offboard_setpoint(bad).result is Result.DENIED
+    _run(v, 0.1)
+    assert v.sp == before
