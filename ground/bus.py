@@ -7,8 +7,11 @@ always closed on exit (an open Zenoh session can hang interpreter exit).
 
 from __future__ import annotations
 
+import argparse
+import contextlib
 import json
 import math
+import sys
 import threading
 import time
 from collections.abc import Callable
@@ -203,3 +206,156 @@ def formation_offsets(n: int, shape: str, spacing_m: float) -> list[tuple[float,
         cols = math.ceil(math.sqrt(n))
         return [((i % cols) * spacing_m, (i // cols) * spacing_m) for i in range(n)]
     raise BusError(f"formation {shape!r}: allowed line, circle, grid")
+
+
+# ---- `ground swarm ...` ------------------------------------------------------------------------------
+
+
+def add_swarm_parser(sub: argparse._SubParsersAction) -> None:
+    """`ground swarm list | formation | disturb`, over Zenoh (default: a client of tcp/127.0.0.1:7447)."""
+    from vfc.bus.options import add_zenoh_options
+
+    sw = sub.add_parser(
+        "swarm", help="list, fly a formation, disturb: many vehicles over Zenoh (docs/bus.md)"
+    )
+    ssub = sw.add_subparsers(dest="swarm_command", required=True)
+    ls = ssub.add_parser("list", help="the alive vehicles (liveliness tokens) and their latest state")
+    ls.set_defaults(func=_swarm_list)
+    fo = ssub.add_parser("formation", help="arm, OFFBOARD, and fly every alive vehicle to a formation step")
+    fo.add_argument("--shape", choices=("line", "circle", "grid"), default="line")
+    fo.add_argument("--spacing", type=float, default=2.0, help="m between vehicles (circle: radius)")
+    fo.add_argument("--alt", type=float, default=2.0, help="height above home, m")
+    fo.add_argument("--center", type=float, nargs=2, default=(0.0, 0.0), metavar=("X", "Y"), help="ENU, m")
+    fo.add_argument("--count", type=int, default=None, help="wait until this many vehicles are alive")
+    fo.add_argument("--tolerance", type=float, default=0.15, help="position error that counts as there, m")
+    fo.add_argument("--hold", type=float, default=1.0, help="keep streaming this long once there, s")
+    fo.add_argument("--timeout", type=float, default=60.0, help="give up (and Hold) after this long, s")
+    fo.add_argument("--no-arm", action="store_true", help="only stream setpoints (vehicles already flying)")
+    fo.set_defaults(func=_swarm_formation)
+    di = ssub.add_parser("disturb", help="a disturbance on vfc/<sysid>/cmd/disturb/KIND ('*': every vehicle)")
+    di.add_argument("kind", choices=tuple(schema.DISTURB_KEYS))
+    di.add_argument("fields", nargs="*", metavar="KEY=VALUE", help="[scenario] keys, e.g. pulse_fx=1.3")
+    di.add_argument("--sysid", default="*", help="one vehicle, or * for all (default)")
+    di.set_defaults(func=_swarm_disturb)
+    for p in (ls, fo, di):
+        add_zenoh_options(p)
+
+
+def _open(args: argparse.Namespace) -> GroundBus:
+    from vfc.bus.options import bus_config
+
+    return GroundBus(bus_config(args, client_default=True))
+
+
+def _swarm_list(args: argparse.Namespace) -> int:
+    with _open(args) as g:
+        ids = g.alive()
+        cache = g.subscribe_state()
+        with contextlib.suppress(TimeoutError):  # a vehicle without state yet is listed as such
+            wait_for(lambda: set(ids) <= set(cache.snapshot()), 2.0, "state")
+        states = cache.snapshot()
+        print(f"{len(ids)} vehicle(s) alive")
+        for sysid in ids:
+            r = states.get(sysid)
+            where = (
+                "no state yet"
+                if r is None
+                else (
+                    f"t {r.t_s:8.2f} s  {r.mode_name:8s} {'armed' if r.armed else 'disarmed':8s} "
+                    f"ENU ({r.pos_enu_m[0]:6.2f}, {r.pos_enu_m[1]:6.2f}, {r.pos_enu_m[2]:6.2f}) m"
+                )
+            )
+            print(f"  sysid {sysid:3d}: {where}")
+    return 0
+
+
+def _swarm_disturb(args: argparse.Namespace) -> int:
+    fields = {}
+    for item in args.fields:
+        key, sep, value = item.partition("=")
+        try:
+            fields[key] = float(value)
+        except ValueError:
+            sep = ""
+        if not sep:
+            print(f"ground: {item!r}: expected KEY=NUMBER", file=sys.stderr)
+            return 2
+    with _open(args) as g:
+        try:
+            g.disturb(args.sysid, args.kind, fields)
+        except BusError as exc:
+            print(f"ground: {exc}", file=sys.stderr)
+            return 2
+        print(f"sent {args.kind} {fields} to {g.key(args.sysid, f'cmd/disturb/{args.kind}')}")
+    return 0
+
+
+def fly_formation(
+    g: GroundBus,
+    targets: dict[int, tuple[float, float, float]],
+    arm: bool,
+    tolerance_m: float,
+    hold_s: float,
+    timeout_s: float,
+    rate_hz: float = 20.0,
+) -> dict[int, float]:
+    """Stream the setpoints (world ENU) to every vehicle, arm and switch to OFFBOARD, until every one is
+    within tolerance for hold_s; returns each vehicle's final error (m). Raises TimeoutError."""
+    cache = g.subscribe_state()
+    wait_for(lambda: set(targets) <= set(cache.snapshot()), 5.0, "state from every vehicle")
+    start = time.monotonic()
+    deadline = start + timeout_s
+    next_action = start + 0.7  # OFFBOARD needs 0.5 s of streamed setpoints first
+    there_since = None
+    offboard = schema.MODE_CODES["offboard"]
+    while True:
+        for sysid, p in targets.items():
+            g.setpoint(sysid, schema.SetpointCommand(pos_enu_m=p, yaw_rad=0.0))
+        now = time.monotonic()
+        states = cache.snapshot()
+        if arm and now >= next_action:
+            for sysid in targets:
+                r = states[sysid]
+                if not r.armed:
+                    g.action(sysid, "arm")
+                elif r.mode != offboard:
+                    g.action(sysid, "offboard")
+            next_action = now + 0.5
+        errors = {s: math.dist(states[s].pos_enu_m, p) for s, p in targets.items()}
+        if max(errors.values()) <= tolerance_m:
+            there_since = there_since or now
+            if now - there_since >= hold_s:
+                return errors
+        else:
+            there_since = None
+        if now > deadline:
+            worst = max(errors, key=errors.get)
+            raise TimeoutError(
+                f"formation not reached in {timeout_s:g} s (sysid {worst}: {errors[worst]:.2f} m)"
+            )
+        time.sleep(1.0 / rate_hz)
+
+
+def _swarm_formation(args: argparse.Namespace) -> int:
+    with _open(args) as g:
+        try:
+            if args.count:
+                wait_for(lambda: len(g.alive(0.5)) >= args.count, args.timeout, f"{args.count} vehicles")
+            ids = g.alive()
+            if not ids:
+                print("ground: no vehicle alive", file=sys.stderr)
+                return 1
+            offs = formation_offsets(len(ids), args.shape, args.spacing)
+            cx, cy = args.center
+            targets = {s: (cx + o[0], cy + o[1], args.alt) for s, o in zip(ids, offs)}
+            errors = fly_formation(g, targets, not args.no_arm, args.tolerance, args.hold, args.timeout)
+        except (TimeoutError, BusError) as exc:
+            for sysid in g.alive(0.5):
+                g.action(sysid, "hold")  # leave every vehicle safe
+            print(f"ground: {exc}; vehicles told to Hold", file=sys.stderr)
+            return 1
+        for s in sorted(errors):
+            t = targets[s]
+            print(f"  sysid {s:3d}: at ({t[0]:.2f}, {t[1]:.2f}, {t[2]:.2f}) ENU m, error {errors[s]:.3f} m")
+        print(f"formation {args.shape} of {len(ids)} reached; streaming stops, vehicles fall back to Hold")
+    return 0

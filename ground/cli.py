@@ -57,6 +57,9 @@ def main(argv: list[str] | None = None) -> int:
     from ground import commands  # fly, mission, disturb, record, report, demo (docs/ground.md)
 
     commands.register(sub)
+    from ground.bus import add_swarm_parser  # `ground swarm ...` over Zenoh
+
+    add_swarm_parser(sub)
     args = ap.parse_args(argv)
     return int(args.func(args))
 

@@ -17,10 +17,13 @@ def _sim(args: argparse.Namespace) -> int:
     from vfc.sim import simulate
 
     cfg = config.load(args.config)
-    if args.duration is not None and args.duration < 0:
-        raise VfcError(f"--duration {args.duration}: must be zero or more seconds")
+    if args.duration is not None and not 0.0 <= args.duration <= 1e6:
+        raise VfcError(f"--duration {args.duration}: must be a finite number of seconds in [0, 1e6]")
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise VfcError(f"--out {out}: cannot create the folder ({exc.strerror or exc})") from None
     t0 = time.perf_counter()
     result = simulate(cfg, args.duration)
     result.write_csv(out / "telemetry.csv")
@@ -94,6 +97,9 @@ def _run(args: argparse.Namespace) -> int:
         vehicle.fly_scenario()
     ap = Autopilot(vehicle, urls, sysid=args.sysid)
     loop = live_loop(make_clock(args.speed), vehicle, ap)
+    from vfc.bus.link import start_bus  # Zenoh bus (docs/bus.md): None without any --zenoh-* option
+
+    bus = start_bus(args, vehicle, ap, loop)
     ap.start()
     print(
         f"vfc run: sysid {args.sysid}, speed {args.speed}, links: {', '.join(urls) or 'none'}",
@@ -105,6 +111,8 @@ def _run(args: argparse.Namespace) -> int:
         loop.run(None if args.duration is None else round(args.duration / cfg.sim.dt))
     finally:
         ap.close()
+        if bus is not None:
+            bus.close()
         print(f"vfc run: {loop.stats.line()}", file=sys.stderr)
     return 0
 
@@ -157,7 +165,42 @@ def _montecarlo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _swarm(args: argparse.Namespace) -> int:
+    from vfc import config
+    from vfc.bus.options import bus_config
+    from vfc.bus.swarm import run_swarm
+
+    config.load(args.config)  # fail here, once, rather than in N vehicle processes
+    extra = ["--log", args.log, f"--zenoh-state-rate={args.zenoh_state_rate}"]
+    return run_swarm(args.count, args.base_sysid, args.config, args.speed, bus_config(args), extra)
+
+
+def _router(args: argparse.Namespace) -> int:
+    from vfc.bus.options import bus_config
+    from vfc.bus.router import run_router
+
+    return run_router(bus_config(args))
+
+
+def _swarm_and_router_parsers(sub: argparse._SubParsersAction) -> None:
+    from vfc.bus.options import add_zenoh_options
+
+    sw = sub.add_parser("swarm", help="N vehicles (one `vfc run` each) behind one Zenoh router (docs/bus.md)")
+    sw.add_argument("--config", required=True, help="TOML config of every vehicle")
+    sw.add_argument("--count", type=int, required=True, help="number of vehicles")
+    sw.add_argument("--base-sysid", type=int, default=1, help="sysid of the first vehicle (default 1)")
+    sw.add_argument("--speed", default="1", help="as vfc run (default 1: real time)")
+    sw.add_argument("--log", default="warning", choices=("debug", "info", "warning"), help="vehicles' log")
+    add_zenoh_options(sw, rates=True)
+    sw.set_defaults(func=_swarm)
+    ro = sub.add_parser("router", help="a Zenoh router (eclipse-zenoh's router mode) until SIGINT/SIGTERM")
+    add_zenoh_options(ro)
+    ro.set_defaults(func=_router)
+
+
 def build_parser() -> argparse.ArgumentParser:
+    from vfc.bus.options import add_zenoh_options
+
     ap = argparse.ArgumentParser(prog="vfc", description="A MAVLink-speaking virtual flight controller.")
     sub = ap.add_subparsers(dest="command", required=True)
     sim = sub.add_parser("sim", help="fly the config's scenario offline and write telemetry, metrics, report")
@@ -181,7 +224,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--duration", type=float, default=None, help="stop after this much simulated time, s")
     run.add_argument("--scenario", action="store_true", help="fly the config's scenario as `vfc sim` does")
     run.add_argument("--log", default="info", choices=("debug", "info", "warning"), help="log level")
+    add_zenoh_options(run, rates=True)
     run.set_defaults(func=_run)
+    _swarm_and_router_parsers(sub)
     mc = sub.add_parser("montecarlo", help="N vehicles drawn around a config, flown as arrays: Table 3 rates")
     mc.add_argument("--config", required=True, help="TOML config, e.g. configs/consistent.toml")
     mc.add_argument("--n", type=int, required=True, help="number of vehicles")
