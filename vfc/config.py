@@ -92,7 +92,7 @@ class ScenarioConfig:
 
     def check(self) -> None:
         if self.tau_b >= self.tau_h:
-            raise ValueError(f"tau_b = {self.tau_b} must be below tau_h = {self.tau_h}")
+            raise FieldError("tau_b", f"tau_b = {self.tau_b} must be below tau_h = {self.tau_h}")
 
 
 @dataclass(frozen=True, slots=True)
@@ -116,7 +116,7 @@ class PositionConfig:
     r_z: float = _p(0.1, 0.0, 1e3, "", "adaptation gain r_1,z (gap 3)")
     m: int = _p(3, 1, 99, "", "exponent numerator m_1, odd (Table 2)")
     n: int = _p(5, 1, 99, "", "exponent denominator n_1, odd, m_1 < n_1 (Table 2)")
-    mu: float = _p(0.6, 0.0, 1.0, "", "reaching exponent mu_1, 0 < mu < 1 (Table 2)")
+    mu: float = _p(0.6, 0.001, 0.999, "", "reaching exponent mu_1, 0 < mu < 1 (Table 2)")
     es: float = _p(0.01, 1e-6, 10.0, "m", "lambda switch point e_s1 (Table 2)")
     tilt_max: float = _p(0.6, 0.05, 1.5, "rad", "tilt limit of the thrust inversion (gap 5)")
     az_min: float = _p(2.0, 0.1, 100.0, "m/s^2", "floor on the vertical thrust acceleration (gap 5)")
@@ -147,7 +147,7 @@ class AttitudeConfig:
     r_yaw: float = _p(1.0, 0.0, 1e4, "", "adaptation gain r_2,psi (gap 3)", param="ATT_R_Y")
     m: int = _p(3, 1, 99, "", "exponent numerator m_2, odd (Table 2)")
     n: int = _p(5, 1, 99, "", "exponent denominator n_2, odd, m_2 < n_2 (Table 2)")
-    mu: float = _p(0.6, 0.0, 1.0, "", "reaching exponent mu_2 (Table 2)")
+    mu: float = _p(0.6, 0.001, 0.999, "", "reaching exponent mu_2, 0 < mu < 1 (Table 2)")
     es: float = _p(0.01, 1e-6, 10.0, "rad", "lambda switch point e_s2 (Table 2)")
     kinematics: str = _p(
         "body",
@@ -426,11 +426,21 @@ PARAMS: tuple[ParamSpec, ...] = _build_table()
 PARAMS_BY_NAME: dict[str, ParamSpec] = {p.name: p for p in PARAMS}
 
 
+class FieldError(ValueError):
+    """A cross-field check failed; `key` names the field to blame inside its table."""
+
+    def __init__(self, key: str, message: str) -> None:
+        super().__init__(message)
+        self.key = key
+
+
 def _check_exponents(m: int, n: int, mu: float) -> None:
-    if m % 2 == 0 or n % 2 == 0 or not m < n:
-        raise ValueError(f"m = {m}, n = {n}: both must be positive odd integers with m < n")
+    if m % 2 == 0 or not m < n:
+        raise FieldError("m", f"m = {m}, n = {n}: both must be positive odd integers with m < n")
+    if n % 2 == 0:
+        raise FieldError("n", f"m = {m}, n = {n}: both must be positive odd integers with m < n")
     if not 0.0 < mu < 1.0:
-        raise ValueError(f"mu = {mu} must lie strictly between 0 and 1")
+        raise FieldError("mu", f"mu = {mu} must lie strictly between 0 and 1")
 
 
 def build(values: dict[str, dict[str, Any]], source: str = "<defaults>") -> Config:
@@ -454,6 +464,8 @@ def build(values: dict[str, dict[str, Any]], source: str = "<defaults>") -> Conf
         obj = cls(**clean)
         try:
             obj.check() if hasattr(obj, "check") else None
+        except FieldError as exc:
+            raise ConfigError(source, f"{name}.{exc.key}", str(exc)) from None
         except ValueError as exc:
             raise ConfigError(source, name, str(exc)) from None
         sections[name] = obj
@@ -471,9 +483,17 @@ def load(path: str | Path) -> Config:
             raw = tomllib.load(fh)
     except FileNotFoundError:
         raise ConfigError(str(path), "-", "file not found") from None
+    except IsADirectoryError:
+        raise ConfigError(str(path), "-", "is a folder, not a TOML file") from None
+    except OSError as exc:
+        raise ConfigError(str(path), "-", f"cannot be read: {exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(str(path), "-", f"not UTF-8 text (byte {exc.start}): not a TOML file") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(str(path), "-", f"not valid TOML: {exc}") from None
     for name, table in raw.items():
+        if isinstance(table, list):
+            raise ConfigError(str(path), name, "must be a single table [name], not an array [[name]]")
         if not isinstance(table, dict):
             raise ConfigError(str(path), name, "must be a table like [vehicle], not a bare key")
     return build(raw, source=str(path))

@@ -10,6 +10,7 @@ import math
 from dataclasses import dataclass
 
 from vfc.config import Config
+from vfc.errors import NonFiniteInput
 from vfc.plant.state import NO_DISTURBANCE, Disturbance, State
 
 _sin = math.sin
@@ -197,11 +198,15 @@ class Plant:
         self.t = 0.0  # simulated time of the state, s
         self.lost_at: float | None = None  # time the integration diverged (vehicle lost), s
         self.disturbance = NO_DISTURBANCE
+        self.nonfinite_commands = 0  # commands with a NaN, replaced by the last applied torques
         self._kernel = make_kernel(params)
         self._inv_jr = 1.0 / params.jr
 
     def set_disturbance(self, d: Disturbance) -> None:
-        """Hold a disturbance constant from the next step on (zero-order hold)."""
+        """Hold a disturbance constant from the next step on (zero-order hold); non-finite is refused."""
+        values = (*d.force_enu_n, *d.torque_body_nm, *d.rotor_torque_nm, *d.wind_enu_mps)
+        if not all(math.isfinite(v) for v in values):
+            raise NonFiniteInput(f"disturbance with a non-finite field refused: {d}")
         self.disturbance = d
         self._kernel = make_kernel(self.params, d)
 
@@ -219,6 +224,9 @@ class Plant:
         p = self.params
         lo, hi = p.tau_b, p.tau_h
         t1, t2, t3, t4 = tau_cmd
+        if t1 != t1 or t2 != t2 or t3 != t3 or t4 != t4:  # NaN never reaches the plant: hold the last
+            t1, t2, t3, t4 = self.tau_applied
+            self.nonfinite_commands += 1
         t1 = hi if t1 > hi else lo if t1 < lo else t1
         t2 = hi if t2 > hi else lo if t2 < lo else t2
         t3 = hi if t3 > hi else lo if t3 < lo else t3
