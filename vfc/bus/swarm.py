@@ -121,13 +121,14 @@ def run_swarm(
                 flush=True,
             )
         reported: set[int] = set()
-        while not stop.wait(0.2):
+        while True:
             for sysid, p in procs.items():
                 if sysid not in reported and p.poll() is not None:
                     reported.add(sysid)
                     print(f"vfc swarm: sysid {sysid} exited with {p.returncode}", file=sys.stderr, flush=True)
-            if len(reported) == len(procs):
+            if len(reported) == len(procs) or stop.is_set():
                 break
+            stop.wait(0.2)
     finally:
         _stop_all(list(procs.values()))
         if router is not None:
