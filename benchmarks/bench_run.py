@@ -1,0 +1,160 @@
+"""Benchmark of `vfc run`: CPU at --speed 1, tick lateness, real-time factor at --speed max, start-up.
+
+How it measures (one run, figures printed with their targets):
+- start to first HEARTBEAT: wall time from spawning `python -m vfc run` to the first HEARTBEAT datagram
+  on the GCS link (target < 1.5 s);
+- CPU at --speed 1, 1 kHz, default telemetry on both default links (GCS and API), each drained by a
+  raw UDP listener: the process's user+system CPU time (from /proc/PID/stat) over a steady window after
+  start-up, as a share of one core (target <= 15 %);
+- worst tick lateness and late ticks (started more than one tick late): from vfc run's exit statistics;
+- real-time factor at --speed max with the same telemetry: from vfc run's exit statistics (target >= 20).
+
+Usage: python benchmarks/bench_run.py [--config configs/consistent.toml] [--seconds 20]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+STATS = re.compile(
+    r"sim ([\d.]+) s in ([\d.]+) s wall, real-time factor ([\d.]+), (\d+) ticks, (\d+) late, "
+    r"worst lateness ([\d.]+) ms"
+)
+
+
+class Drain:
+    """A UDP listener that counts datagrams (no parsing: keeps the benchmark's own CPU out of the way)."""
+
+    def __init__(self) -> None:
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.settimeout(0.2)
+        self.port = self.sock.getsockname()[1]
+        self.count = 0
+        self.first_heartbeat: float | None = None
+        self._stop = False
+        self._t = threading.Thread(target=self._run, daemon=True)
+        self._t.start()
+
+    def _run(self) -> None:
+        while not self._stop:
+            try:
+                data = self.sock.recv(65535)
+            except TimeoutError:
+                continue
+            except OSError:
+                return
+            self.count += 1
+            # MAVLink 2: magic 0xFD, msgid in bytes 7..9; HEARTBEAT is 0.
+            if self.first_heartbeat is None and data[:1] == b"\xfd" and data[7:10] == b"\0\0\0":
+                self.first_heartbeat = time.perf_counter()
+
+    def close(self) -> None:
+        self._stop = True
+        self._t.join(timeout=1)
+        self.sock.close()
+
+
+def _cpu_s(pid: int) -> float:
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def run(config: str, speed: str, seconds: float, sample: bool) -> dict:
+    gcs, api = Drain(), Drain()
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, (str(ROOT), env.get("PYTHONPATH"))))
+    cmd = [
+        sys.executable,
+        "-m",
+        "vfc",
+        "run",
+        "--config",
+        config,
+        "--speed",
+        speed,
+        "--duration",
+        str(seconds),
+        "--gcs",
+        f"udpout:127.0.0.1:{gcs.port}",
+        "--api",
+        f"udpout:127.0.0.1:{api.port}",
+        "--log",
+        "warning",
+    ]
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(
+        cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
+    )
+    out: dict = {}
+    try:
+        if sample:
+            while gcs.first_heartbeat is None and proc.poll() is None and time.perf_counter() - t0 < 10:
+                time.sleep(0.01)
+            time.sleep(2.0)  # let start-up settle
+            c0, w0 = _cpu_s(proc.pid), time.perf_counter()
+            window = max(1.0, seconds - 4.0)
+            time.sleep(window)
+            c1, w1 = _cpu_s(proc.pid), time.perf_counter()
+            out["cpu_share"] = (c1 - c0) / (w1 - w0)
+            out["cpu_window_s"] = w1 - w0
+        _, err = proc.communicate(timeout=seconds * 5 + 60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        gcs.close()
+        api.close()
+    m = STATS.search(err)
+    if proc.returncode != 0 or m is None:
+        raise SystemExit(f"bench_run: vfc run failed ({proc.returncode}):\n{err}")
+    out.update(
+        sim_s=float(m.group(1)),
+        wall_s=float(m.group(2)),
+        rtf=float(m.group(3)),
+        ticks=int(m.group(4)),
+        late=int(m.group(5)),
+        worst_ms=float(m.group(6)),
+        datagrams=gcs.count + api.count,
+        first_heartbeat_s=None if gcs.first_heartbeat is None else gcs.first_heartbeat - t0,
+    )
+    return out
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--config", default=str(ROOT / "configs" / "consistent.toml"))
+    ap.add_argument("--seconds", type=float, default=20.0, help="simulated seconds per run")
+    args = ap.parse_args()
+    rt = run(args.config, "1", args.seconds, sample=True)
+    fast = run(args.config, "max", args.seconds, sample=False)
+    hb = rt["first_heartbeat_s"]
+    print(f"vfc run benchmark ({args.config}, 1 kHz base tick, default telemetry on GCS + API links)")
+    print(f"  start to first HEARTBEAT:   {hb:.3f} s   (target < 1.5 s; ratio {hb / 1.5:.2f})")
+    print(
+        f"  CPU at --speed 1:           {rt['cpu_share'] * 100:.1f} % of one core"
+        f" over {rt['cpu_window_s']:.1f} s"
+        f"   (target <= 15 %; ratio {rt['cpu_share'] / 0.15:.2f})"
+    )
+    print(
+        f"  lateness at --speed 1:      worst {rt['worst_ms']:.2f} ms,"
+        f" {rt['late']} late ticks of {rt['ticks']}"
+        f" ({rt['late'] / rt['ticks'] * 100:.2f} %), real-time factor {rt['rtf']:.3f}"
+    )
+    print(
+        f"  real-time factor, max:      {fast['rtf']:.1f}   (target >= 20; ratio {fast['rtf'] / 20:.2f}); "
+        f"{fast['datagrams']} datagrams sent in {fast['wall_s']:.2f} s"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
