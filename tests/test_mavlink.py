@@ -301,3 +301,18 @@ def test_mavftp_is_refused_file_not_found(sim):
     sim.mav.file_transfer_protocol_send(0, 1, 1, list(payload))
     reply = bytes(sim.wait("FILE_TRANSFER_PROTOCOL").payload)
     assert reply[3] == 129 and reply[5] == 4 and reply[12] == 10
+
+
+def test_command_int_reposition_and_set_mode_message(sim):
+    _take_off(sim)
+    f = CONSISTENT.flight
+    from vfc.mavlink.convert import Geo
+
+    lat, lon = Geo(f.home_lat, f.home_lon, f.home_alt).e7(1.5, 1.0)
+    sim.mav.command_int_send(1, 1, 6, 192, 0, 0, -1, 0, 0, math.nan, lat, lon, 3.0)  # relative altitude
+    assert sim.wait("COMMAND_ACK", lambda m: m.command == 192).result == ACCEPTED
+    sim.run(5.0)
+    assert sim.local_ned() == pytest.approx((1.0, 1.5, -3.0), abs=0.05)
+    sim.mav.set_mode_send(1, CUSTOM_MODE_ENABLED, LAND)  # the SET_MODE message (no ACK)
+    sim.wait("HEARTBEAT", lambda m: m.custom_mode == LAND)
+    sim.wait("HEARTBEAT", lambda m: not m.base_mode & SAFETY_ARMED, timeout_s=15)
