@@ -110,3 +110,30 @@ def test_a_swarm_of_5_is_discovered_and_flies_a_formation_step():
         for pid in pids.values():  # the swarm stops its vehicles; make sure, by pid
             with contextlib.suppress(ProcessLookupError):
                 os.kill(pid, signal.SIGKILL)
+
+
+def test_two_linked_vfc_routers_carry_a_vehicle_to_a_tool_on_the_other_router():
+    """The multi-machine recipe on loopback: router A, router B linked to A, a vehicle client of A, a tool
+    client of B; the tool finds the vehicle, reads a parameter through both routers; SIGTERM stops both."""
+    ep_a, ep_b = (f"tcp/127.0.0.1:{free_tcp_port()}" for _ in range(2))
+    ns = f"t{uuid.uuid4().hex[:8]}"
+    procs = [_vfc("router", "--zenoh-listen", ep_a)]
+    try:
+        assert "vfc router: zid" in procs[0].stderr.readline()
+        procs.append(_vfc("router", "--zenoh-listen", ep_b, "--zenoh-connect", ep_a))
+        assert "linked to" in procs[1].stderr.readline()
+        procs.append(
+            _vfc("run", "--config", CONFIG, "--sysid", "21", "--gcs", "none", "--api", "none",
+                 "--zenoh-mode", "client", "--zenoh-connect", ep_a, "--zenoh-namespace", ns)
+        )  # fmt: skip
+        with GroundBus(BusConfig(mode="client", connect=(ep_b,), namespace=ns)) as g:
+            wait_for(lambda: g.alive(0.5) == [21], 20.0, "the vehicle behind the other router")
+            assert g.param_get(21, "MIS_TAKEOFF_ALT") == 2.5
+        for p in reversed(procs):
+            p.send_signal(signal.SIGTERM)
+            assert p.wait(10) == 0
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+                p.wait(10)

@@ -316,10 +316,11 @@ class ZenohBus:
         return guarded
 
     def _count_error(self, counter: str) -> None:
-        with self._lock:
-            setattr(self.stats, counter, getattr(self.stats, counter) + 1)
+        text = traceback.format_exc()
+        with self._lock:  # the traceback first: a reader that sees the count also sees why
             if len(self.stats.errors) < 20:
-                self.stats.errors.append(traceback.format_exc())
+                self.stats.errors.append(text)
+            setattr(self.stats, counter, getattr(self.stats, counter) + 1)
 
     def _push(self, item: BusCommand) -> bool:
         with self._lock:
