@@ -378,3 +378,86 @@ def main_run(
     summary["plots"] = files
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary
+
+
+# The robustness study of docs/robustness.md ------------------------------------------------------------
+STUDY = {
+    "mass +-20 %": ["VEH_MASS=rel:uniform:-0.2,0.2"],
+    "inertia +-30 %": ["J_SCALE=abs:uniform:0.7,1.3"],
+    "tau_h down to half": ["SCN_TAU_H=rel:uniform:-0.5,0"],
+    "pulse up to 2.5x": ["PULSE_SCALE=abs:uniform:1,2.5"],
+}
+STUDY_COMMAND = "python -m vfc.montecarlo --study docs/robustness.md"
+
+
+def study(
+    out: Path, n: int = 200, seed: int = 1, workers: int = 2, config_path: str = "configs/consistent.toml"
+):
+    """Both controllers on the same draws: each uncertainty alone and all four at once; writes Markdown."""
+    import time
+
+    base = config.load(config_path)
+    cases = dict(STUDY)
+    cases["all four at once"] = [s for v in STUDY.values() for s in v]
+    table: dict[tuple[str, str], dict] = {}
+    t0 = time.perf_counter()
+    for ctl in ("nftsm", "pid"):
+        # Every case of one controller in one run (large batches are the fast ones), split afterwards.
+        b = config.with_value(base, "CTL_CONTROLLER", ctl)
+        cfgs: list[Config] = []
+        for texts in cases.values():
+            cfgs += sample(b, [VarySpec.parse(t) for t in texts], n, seed)[0]
+        res = run(cfgs, None, chunk=-(-len(cfgs) // workers), workers=workers)
+        for j, name in enumerate(cases):
+            part = {k: v[j * n : (j + 1) * n] for k, v in res.items()}
+            table[(ctl, name)] = summarize(part, {})
+    wall = time.perf_counter() - t0
+    rows = [f"{k}:{a}" for k in ("settling_time_s", "overshoot_pct", "recovery_time_s") for a in "xyz"]
+    rows.append("torque_bounded")
+    lines = [
+        "# Robustness of the paper's controller against a PX4-style PID baseline",
+        "",
+        f"Regenerate with `{STUDY_COMMAND}` (about {wall / 60:.0f} min on the 2-core machine; "
+        f"{n} vehicles per case, seed {seed}, both controllers on the same draws).",
+        "",
+        f"Base: `{config_path}` (10 s scenario: step to (0.5, 0.8, 1.0) m, pulse at 5 s).",
+        "Uncertainties, each drawn uniformly per vehicle (`vfc montecarlo --vary` specs):",
+        "",
+    ]
+    for name, texts in STUDY.items():
+        lines.append(f"- {name}: `{' '.join('--vary ' + t for t in texts)}`")
+    lines += [
+        "",
+        "`J_SCALE` multiplies J_x, J_y, J_z by one draw; `PULSE_SCALE` multiplies every pulse component.",
+        "The PID baseline flies the `[pid]` defaults of vfc/config.py (PX4's structure, SI gains, tuned by",
+        "hand on the nominal vehicle; nominally it settles x and y in about 2.1-2.3 s, just over Table 3).",
+        "Cells: fraction of vehicles meeting each Table 3 row (settling < 2 s, overshoot < 5 %, recovery",
+        "< 0.5 s per axis; applied torque within [tau_b, tau_h]); *all rows* also requires no loss.",
+        "",
+    ]
+    for name in cases:
+        lines.append(f"## {name}")
+        lines.append("")
+        lines.append("| Table 3 row | NFTSM (paper) | PID baseline |")
+        lines.append("|---|---|---|")
+        for r in rows:
+            a, b_ = table[("nftsm", name)]["table3_pass_rate"][r], table[("pid", name)]["table3_pass_rate"][r]
+            lines.append(f"| {r} | {a:.1%} | {b_:.1%} |")
+        for key, label in (("pass_rate", "**all rows**"), ("lost_rate", "lost (diverged)")):
+            lines.append(f"| {label} | {table[('nftsm', name)][key]:.1%} | {table[('pid', name)][key]:.1%} |")
+        lines.append("")
+    out.write_text("\n".join(lines))
+    return table
+
+
+if __name__ == "__main__":
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="python -m vfc.montecarlo", description="the robustness study")
+    ap.add_argument("--study", required=True, help="Markdown file to write, e.g. docs/robustness.md")
+    ap.add_argument("--n", type=int, default=200)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--workers", type=int, default=2)
+    a = ap.parse_args()
+    study(Path(a.study), a.n, a.seed, a.workers)
+    print(f"wrote {a.study}")
