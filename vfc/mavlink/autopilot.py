@@ -12,6 +12,7 @@ import math
 import time
 from typing import Any
 
+from vfc.errors import VfcError
 from vfc.mavlink import commands, offboard, pymav
 from vfc.mavlink.convert import Geo
 from vfc.mavlink.links import Channel, open_link
@@ -30,7 +31,7 @@ class Autopilot:
 
     def __init__(self, vehicle: Vehicle, urls: list[str], sysid: int = 1) -> None:
         if not 1 <= sysid <= 255:
-            raise ValueError(f"sysid {sysid}: must be 1..255")
+            raise VfcError(f"--sysid {sysid}: must be 1..255")
         self.vehicle = vehicle
         self.sysid = sysid
         self.urls = list(urls)
