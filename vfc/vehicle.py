@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import enum
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from vfc.config import Config
@@ -199,6 +200,8 @@ class Vehicle:
         self._phase = ""  # RTL and mission sub-phase
         self._hold_until: float | None = None
         self._throttled: dict[str, float] = {}
+        # Called with every accepted configuration before set_config returns (vfc run persists it).
+        self.on_config: Callable[[Config], None] | None = None
         self._set_plant_constants()
 
     # ---- time and state -------------------------------------------------------------------------
@@ -388,6 +391,8 @@ class Vehicle:
             self.ctrl.gains = Gains.from_config(cfg)
         if cfg.flight.cruise_speed != old.flight.cruise_speed:
             self.speed_mps = cfg.flight.cruise_speed
+        if self.on_config is not None:
+            self.on_config(cfg)
         return ACCEPTED
 
     def _set_plant_constants(self) -> None:
