@@ -46,6 +46,8 @@ class Autopilot:
         self.channels: list[Channel] = []
         self._after: list[tuple[Channel, Any]] = []
         self._throttle: dict[str, float] = {}
+        # Called with (channel, message) for every parsed frame, BAD_DATA included (tlog, signing).
+        self.rx_hooks: list[Any] = []
         self._dispatch = {
             "HEARTBEAT": self._heartbeat,
             "COMMAND_LONG": self.commands.handle,
@@ -70,6 +72,10 @@ class Autopilot:
             "PING": self._ping,
             "FILE_TRANSFER_PROTOCOL": self._ftp,
         }
+
+    def handle(self, mtype: str, handler: Any) -> None:
+        """Answer messages of a type with handler(channel, message) (SETUP_SIGNING: vfc.mavlink.signing)."""
+        self._dispatch[mtype] = handler
 
     # ---- lifecycle --------------------------------------------------------------------------------
     def start(self) -> None:
@@ -108,6 +114,8 @@ class Autopilot:
                     log.debug("link %d: unparsable frame: %s", ch.index, exc)
                     continue
                 for m in msgs:
+                    for hook in self.rx_hooks:
+                        hook(ch, m)
                     if (m.get_srcSystem(), m.get_srcComponent()) == own:
                         continue
                     ch.rx += 1
