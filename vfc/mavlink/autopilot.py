@@ -48,6 +48,8 @@ class Autopilot:
         self._throttle: dict[str, float] = {}
         # Called with (channel, message) for every parsed frame, BAD_DATA included (tlog, signing).
         self.rx_hooks: list[Any] = []
+        # Called with each channel start() opens, before anything is sent on it (signing, tlog).
+        self.channel_hooks: list[Any] = []
         self._dispatch = {
             "HEARTBEAT": self._heartbeat,
             "COMMAND_LONG": self.commands.handle,
@@ -84,6 +86,8 @@ class Autopilot:
             link = open_link(url)
             link.open()
             ch = Channel(i, link, self.d, self.sysid)
+            for hook in self.channel_hooks:
+                hook(ch)
             self.scheduler.add_channel(ch, self.vehicle.k)
             self.channels.append(ch)
             log.info(
