@@ -235,7 +235,7 @@ def write_plots(cols: Cols, meta: dict, out: Path) -> list[str]:
     axes[-1].set_xlabel(label)
     save(fig, "attitude.png")
 
-    if _finite(c.get("w1", [])):
+    if any(isinstance(v, float) and math.isfinite(v) for v in c.get("w1", [])):
         fig, axes = plt.subplots(2, 1, sharex=True, figsize=(8, 6))
         for k in range(1, 5):
             axes[0].plot(t, c[f"w{k}"], label=f"w{k}")

@@ -99,13 +99,17 @@ def hold_offboard(v: Vehicle, origin: tuple[float, float, float], yaw: float, ra
 
 def fly(
     v: Vehicle, traj: tj.Trajectory, rate_hz: float, progress: Progress, settle_s: float = 1.0,
-    at: Callable[[float], None] | None = None,
+    at: Callable[[float], None] | None = None, started: Callable[[float, float], None] | None = None,
 ) -> tuple[float, float]:  # fmt: skip
     """Fly traj in OFFBOARD from now; returns (t0, t1) in vehicle time: the start (as the vehicle dates
-    it, SYSTEM_TIME) and the end of the trajectory. `at(t)` is called every poll with t from t0."""
+    it, SYSTEM_TIME) and the end of the trajectory. `at(t)` is called every poll with t from t0;
+    `started(sent, t0)` once, with our newest vehicle time when the first setpoint went out."""
     v.check_offboard()
+    sent = v.vtime_s or 0.0
     v.stream(lambda _t: traj.sample(0.0), rate_hz)  # the first setpoint goes out now
     t0 = v.vehicle_time_now()
+    if started is not None:
+        started(sent, t0)
     v.stream(lambda vt: traj.sample(vt - t0), rate_hz)
     t1 = t0 + traj.duration_s
     end = t1 + settle_s
@@ -140,7 +144,7 @@ def make_trajectory(
 class Recording:
     """A tlog of everything while open, raised telemetry rates, and on close telemetry.csv + flight.json."""
 
-    def __init__(self, v: Vehicle, out: Path, rate_hz: float) -> None:
+    def __init__(self, v: Vehicle, out: Path, rate_hz: float | dict[int, float]) -> None:
         from ground.recorder import TlogWriter
 
         self.v = v
@@ -149,8 +153,9 @@ class Recording:
         self.tlog = TlogWriter(out / "flight.tlog")
         self.tlog.attach(v)
         self.meta: dict[str, Any] = {}
-        for msg_id in RECORD_STREAMS:
-            v.set_message_interval(msg_id, rate_hz)
+        rates = rate_hz if isinstance(rate_hz, dict) else dict.fromkeys(RECORD_STREAMS, rate_hz)
+        for msg_id, hz in rates.items():
+            v.set_message_interval(msg_id, hz)
         try:
             self.meta["tau_h"] = v.get_param("SCN_TAU_H")
             self.meta["tau_b"] = v.get_param("SCN_TAU_B")
@@ -255,7 +260,7 @@ def _mission(args: argparse.Namespace) -> int:
         ends_landed = items[-1].command in (mf.NAV_LAND, mf.NAV_RTL)
 
         def done() -> bool:
-            if v.mode not in ("MISSION", "RTL", "LAND") and v.armed:
+            if v.mode not in ("MISSION", "RTL", "LAND") and v.armed and last not in v.reached:
                 raise FlightError(f"vehicle left MISSION for {v.mode}")
             cur = v.msgs.get("MISSION_CURRENT")
             seq = cur.seq if cur is not None else 0
@@ -383,10 +388,10 @@ def register(sub: Any) -> None:
     f = sub.add_parser("fly", help="fly a trajectory in OFFBOARD (takes off first when on the ground)")
     _common(f)
     f.add_argument("--alt", type=float, default=None, help="take-off height, m (default: MIS_TAKEOFF_ALT)")
-    f.add_argument("--rate", type=float, default=20.0, help="setpoint rate, Hz of vehicle time (default 20)")
+    f.add_argument("--rate", type=float, default=50.0, help="setpoint rate, Hz of vehicle time (default 50)")
     f.add_argument("--land", action="store_true", help="land at the end (default: Hold)")
     f.add_argument("--record", metavar="DIR", help="record the flight into DIR (then `ground report DIR`)")
-    f.add_argument("--record-rate", type=float, default=100.0, help="telemetry rate when recording, Hz")
+    f.add_argument("--record-rate", type=float, default=50.0, help="telemetry rate when recording, Hz")
     kinds = f.add_subparsers(dest="kind", required=True)
     s = kinds.add_parser("step", help="a position/yaw step (offsets from the hold point)")
     s.add_argument("--dx", type=float, default=0.5, help="m east (default 0.5, the paper's)")

@@ -23,6 +23,7 @@ import os
 import socket
 import subprocess
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -31,8 +32,11 @@ from ground import trajectories as tj
 from ground.client import CMD_USER_1, Vehicle
 from ground.commands import Progress, Recording, airborne, fly, hold_offboard, summary
 from ground.errors import GroundError
+from vfc.errors import VfcError
 
-DEMO_STREAM_HZ = 250.0  # telemetry asked for while recording (every 4 ms of vehicle time)
+# Telemetry asked for while recording: position and attitude every 4 ms of vehicle time (the settling
+# times' resolution), rotor speeds and torques at 50 Hz.
+DEMO_STREAMS = {32: 250.0, 30: 250.0, 375: 50.0}
 
 
 def free_udp_ports(n: int) -> list[int]:
@@ -49,15 +53,24 @@ def free_udp_ports(n: int) -> list[int]:
             s.close()
 
 
-def start_vehicle(config: str, speed: str, log_path: Path, extra: tuple[str, ...] = ()) -> tuple[Any, str]:
-    """`vfc run` on a free port pair; returns (process, the connection string to reach it)."""
+@dataclass(frozen=True, slots=True)
+class LiveVehicle:
+    """A `vfc run` process started here and the connection strings of its two links."""
+
+    proc: Any  # subprocess.Popen
+    url: str  # its GCS link (udpin, as a ground station listens)
+    api_url: str  # its API link
+
+
+def start_vehicle(config: str, speed: str, log_path: Path, extra: tuple[str, ...] = ()) -> LiveVehicle:
+    """`vfc run` with its GCS and API links on a free loopback port pair."""
     gcs, api = free_udp_ports(2)
     cmd = [sys.executable, "-m", "vfc", "run", "--config", config, "--speed", str(speed),
            "--gcs", f"udpout:127.0.0.1:{gcs}", "--api", f"udpout:127.0.0.1:{api}", *extra]  # fmt: skip
     log = log_path.open("w")
     proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=dict(os.environ))
     log.close()
-    return proc, f"udpin:127.0.0.1:{gcs}"
+    return LiveVehicle(proc, f"udpin:127.0.0.1:{gcs}", f"udpin:127.0.0.1:{api}")
 
 
 def stop_vehicle(proc: Any) -> None:
@@ -82,10 +95,10 @@ def sim_metrics(config: str) -> dict:
     return flight_metrics({n: res.column(n) for n in res.columns}, s.pulse_time, s.tau_h, s.tau_b)
 
 
-def fly_scenario(v: Vehicle, cfg: Any, out: Path, hold_s: float, progress: Progress) -> dict:
-    """Take off, hold, step, pulse; returns the flight.json metadata (the recording is in out)."""
+def fly_scenario(v: Vehicle, cfg: Any, out: Path, hold_s: float, progress: Progress) -> Recording:
+    """Take off, hold, step, pulse; returns the open recording, the flight described in its meta."""
     s = cfg.scenario
-    rec = Recording(v, out, DEMO_STREAM_HZ)
+    rec = Recording(v, out, DEMO_STREAMS)
     origin, _ = airborne(v, None, progress)
     yaw0 = s.yaw0
     progress.line(
@@ -99,14 +112,21 @@ def fly_scenario(v: Vehicle, cfg: Any, out: Path, hold_s: float, progress: Progr
     force_ned = (s.pulse_fy, s.pulse_fx, -s.pulse_fz)
 
     def at(t: float) -> None:
-        if not pulse and s.pulse_duration > 0 and t >= s.pulse_time:
+        # The vehicle takes the pulse when it reads it, `lead` after our newest telemetry (as it took the
+        # step): send it that much early so that it starts near pulse_time after the step.
+        if not pulse and s.pulse_duration > 0 and t >= s.pulse_time - lead[0]:
             pulse["t"] = v.command_dated(CMD_USER_1, *force_ned, s.pulse_duration, name="force pulse")
 
     first = traj.sample(0.0).pos_enu_m
     progress.line(
         f"ground demo: step to ({first[0]:.2f}, {first[1]:.2f}, {first[2]:.2f}) m, yaw {s.yaw_d:g} rad"
     )
-    t0, t1 = fly(v, traj, 50.0, progress, settle_s=0.0, at=at)
+    lead = [0.0]
+
+    def started(t_sent: float, t_read: float) -> None:
+        lead[0] = min(max(t_read - t_sent, 0.0), 0.2)
+
+    t0, t1 = fly(v, traj, 50.0, progress, settle_s=0.0, at=at, started=started)
     if pulse:
         progress.line(f"ground demo: force pulse ({s.pulse_fx:g}, {s.pulse_fy:g}, {s.pulse_fz:g}) N for "
                       f"{s.pulse_duration:g} s went in {pulse['t'] - t0:.3f} s after the step")  # fmt: skip
@@ -129,7 +149,7 @@ def fly_scenario(v: Vehicle, cfg: Any, out: Path, hold_s: float, progress: Progr
         meta["pulse_s"] = pulse["t"] - t0
         meta["pulse_duration_s"] = s.pulse_duration
     rec.meta.update(meta)
-    return rec.meta | {"_rec": rec}
+    return rec
 
 
 def run(args: argparse.Namespace) -> int:
@@ -138,17 +158,19 @@ def run(args: argparse.Namespace) -> int:
     progress = Progress()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    cfg = vconfig.load(args.config)
-    proc, url = start_vehicle(args.config, args.speed, out / "vfc-run.log")
-    progress.line(
-        f"ground demo: started `vfc run --config {args.config} --speed {args.speed}` (pid {proc.pid})"
-    )
-    v = Vehicle(url, on_text=lambda t: progress.line(f"vehicle: {t}"))
     try:
+        cfg = vconfig.load(args.config)
+    except VfcError as exc:
+        progress.line(f"ground demo: {exc}")
+        return 2
+    live = start_vehicle(args.config, args.speed, out / "vfc-run.log")
+    v = Vehicle(live.url, on_text=lambda t: progress.line(f"vehicle: {t}"))
+    try:
+        progress.line(f"ground demo: started `vfc run --config {args.config} --speed {args.speed}` "
+                      f"(pid {live.proc.pid})")  # fmt: skip
         v.connect(args.timeout)
         v.wait_ready(args.timeout)
-        meta = fly_scenario(v, cfg, out, args.hold, progress)
-        rec = meta.pop("_rec")
+        rec = fly_scenario(v, cfg, out, args.hold, progress)
         v.hold()
         n = rec.close()
         progress.line(f"ground demo: recorded {n} telemetry rows: {out}/flight.tlog, telemetry.csv")
@@ -158,15 +180,15 @@ def run(args: argparse.Namespace) -> int:
         return 1
     finally:
         v.close()
-        stop_vehicle(proc)
+        stop_vehicle(live.proc)
     sim = sim_metrics(args.config)
-    live = json.loads((out / "flight.json").read_text())
-    res = analysis.analyse(analysis.load_csv(out / "telemetry.csv"), live)
+    flown = json.loads((out / "flight.json").read_text())
+    res = analysis.analyse(analysis.load_csv(out / "telemetry.csv"), flown)
     cmp = {
         a: (res["table3"][a]["settling_time_s"], sim[a]["settling_time_s"]) for a in ("x", "y", "z", "yaw")
     }
-    live["sim_compare"] = cmp
-    (out / "flight.json").write_text(json.dumps(live, indent=2) + "\n")
+    flown["sim_compare"] = cmp
+    (out / "flight.json").write_text(json.dumps(flown, indent=2) + "\n")
     analysis.report(out)
     progress.line(summary(res))
     worst = 0.0

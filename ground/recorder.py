@@ -65,9 +65,8 @@ def _text(v: Any) -> str:
 def tlog_rows(path: str | Path) -> tuple[list[dict[str, Any]], list[tuple[float, str]]]:
     """Telemetry rows (see the module doc) and the vehicle's STATUSTEXTs (vehicle time, text)."""
     mavutil, ml = mav.load()
+    vehicle_id = _vehicle_id(path)
     log = mavutil.mavlink_connection(str(path), notimestamps=False)
-    vehicle_id: int | None = None
-    gcs_ids: set[int] = set()
     att: Any = None
     act: Any = None
     target: Any = None  # the vehicle's own POSITION_TARGET_LOCAL_NED
@@ -85,10 +84,7 @@ def tlog_rows(path: str | Path) -> tuple[list[dict[str, Any]], list[tuple[float,
             src = m.get_srcSystem()
             if kind == "HEARTBEAT":
                 if m.type == ml.MAV_TYPE_GCS or m.autopilot == ml.MAV_AUTOPILOT_INVALID:
-                    gcs_ids.add(src)
                     continue
-                if vehicle_id is None:
-                    vehicle_id = src
                 if src == vehicle_id and m.get_srcComponent() == 1:
                     mode = mav.mode_name(m.custom_mode)
                     armed = int(bool(m.base_mode & ml.MAV_MODE_FLAG_SAFETY_ARMED))
@@ -112,6 +108,21 @@ def tlog_rows(path: str | Path) -> tuple[list[dict[str, Any]], list[tuple[float,
     finally:
         log.close()
     return rows, texts
+
+
+def _vehicle_id(path: str | Path) -> int | None:
+    """The system id of the first vehicle heartbeat in a log (not a GCS): the vehicle it recorded."""
+    mavutil, ml = mav.load()
+    log = mavutil.mavlink_connection(str(path), notimestamps=False)
+    try:
+        while True:
+            m = log.recv_match(type="HEARTBEAT")
+            if m is None:
+                return None
+            if m.type != ml.MAV_TYPE_GCS and m.autopilot != ml.MAV_AUTOPILOT_INVALID:
+                return m.get_srcSystem()
+    finally:
+        log.close()
 
 
 def _row(lp: Any, att: Any, act: Any, sp: Any, mode: str, armed: int) -> dict[str, Any]:
