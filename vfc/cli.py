@@ -73,6 +73,7 @@ def _run(args: argparse.Namespace) -> int:
     import signal
 
     from vfc import config
+    from vfc.crash_safety import RunSafety, check_args
     from vfc.mavlink.autopilot import Autopilot
     from vfc.runtime.clock import make_clock
     from vfc.runtime.live import live_loop
@@ -82,7 +83,9 @@ def _run(args: argparse.Namespace) -> int:
     logging.basicConfig(
         level=getattr(logging, args.log.upper()), format="vfc: %(message)s", stream=sys.stderr
     )
-    cfg = config.load(args.config)
+    check_args(args)
+    safety = RunSafety(args, config.load(args.config))  # --params: the persisted values applied
+    cfg = safety.cfg
     if args.speed != "max":
         try:
             if not float(args.speed) > 0.0:
@@ -99,20 +102,36 @@ def _run(args: argparse.Namespace) -> int:
     loop = live_loop(make_clock(args.speed), vehicle, ap)
     from vfc.bus.link import start_bus  # Zenoh bus (docs/bus.md): None without any --zenoh-* option
 
+    safety.attach(vehicle, ap)  # parameter persistence, --tlog, --signing-key (docs/reliability.md)
     bus = start_bus(args, vehicle, ap, loop)
     ap.start()
     print(
         f"vfc run: sysid {args.sysid}, speed {args.speed}, links: {', '.join(urls) or 'none'}",
         file=sys.stderr,
     )
+    stopping: list[int] = []
+
+    def _stop(signum: int, _frame: object) -> None:
+        stopping.append(signum)
+        loop.stop()
+
     for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: loop.stop())
+        signal.signal(sig, _stop)
     try:
-        loop.run(None if args.duration is None else round(args.duration / cfg.sim.dt))
+        if not stopping:  # a signal during start-up must not be forgotten by loop.run
+            loop.run(None if args.duration is None else round(args.duration / cfg.sim.dt))
     finally:
+        t_stop = time.perf_counter()
+        safety.shutdown(vehicle, ap)  # disarm, last STATUSTEXT/HEARTBEAT, signing state, tlog
         ap.close()
         if bus is not None:
             bus.close()
+        if stopping:
+            took = (time.perf_counter() - t_stop) * 1e3
+            print(
+                f"vfc run: signal {stopping[0]}: disarmed, closed logs, links, bus in {took:.0f} ms",
+                file=sys.stderr,
+            )
         print(f"vfc run: {loop.stats.line()}", file=sys.stderr)
     return 0
 
@@ -200,6 +219,7 @@ def _swarm_and_router_parsers(sub: argparse._SubParsersAction) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     from vfc.bus.options import add_zenoh_options
+    from vfc.crash_safety import add_run_options
 
     ap = argparse.ArgumentParser(prog="vfc", description="A MAVLink-speaking virtual flight controller.")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -225,6 +245,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--scenario", action="store_true", help="fly the config's scenario as `vfc sim` does")
     run.add_argument("--log", default="info", choices=("debug", "info", "warning"), help="log level")
     add_zenoh_options(run, rates=True)
+    add_run_options(run)  # --params, --tlog, --signing-* (vfc/crash_safety.py)
     run.set_defaults(func=_run)
     _swarm_and_router_parsers(sub)
     mc = sub.add_parser("montecarlo", help="N vehicles drawn around a config, flown as arrays: Table 3 rates")

@@ -1,0 +1,135 @@
+"""What `vfc run` does so that a kill, a SIGTERM or a hostile link costs nothing it should keep
+(docs/reliability.md): parameters persisted atomically on every accepted change and loaded at start
+(`--params FILE`), a tlog of every frame flushed twice a second (`--tlog FILE`), MAVLink 2 signing
+(`--signing-key FILE`), and a shutdown that disarms and closes logs and links.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import time
+from pathlib import Path
+from typing import Any
+
+from vfc import config, persist
+from vfc.errors import VfcError
+
+log = logging.getLogger("vfc.crash_safety")
+
+
+def add_run_options(run: argparse.ArgumentParser) -> None:
+    run.add_argument(
+        "--params",
+        default=None,
+        metavar="FILE",
+        help="persist parameters changed at run time in FILE (TOML, written atomically) and load them "
+        "at start (default: none, nothing persisted)",
+    )
+    run.add_argument("--tlog", default=None, metavar="FILE", help="append every frame sent and received")
+    run.add_argument(
+        "--signing-key", default=None, metavar="FILE", help="MAVLink 2 signing key: 32 bytes or 64 hex digits"
+    )
+    run.add_argument(
+        "--signing-allow-unsigned",
+        default="HEARTBEAT,RADIO_STATUS",
+        metavar="NAMES",
+        help="messages still accepted unsigned when signing is on (comma-separated; '' for none)",
+    )
+    run.add_argument(
+        "--signing-state",
+        default=None,
+        metavar="FILE",
+        help="where the last signing timestamp is kept (default: the key file + .timestamp)",
+    )
+
+
+class ParamStore:
+    """Every configuration the vehicle accepts is saved as its difference from the config file."""
+
+    def __init__(self, path: str | Path, base: config.Config) -> None:
+        self.path = Path(path)
+        self.base = base
+        self.saves = 0
+
+    def load(self) -> config.Config:
+        """The base config with the persisted values applied (ConfigError names the file and key)."""
+        return persist.apply(self.base, persist.load(self.path))
+
+    def diff(self, cfg: config.Config) -> dict[str, Any]:
+        out = {}
+        for spec in config.PARAMS:
+            v = config.get_value(cfg, spec)
+            if v != config.get_value(self.base, spec):
+                out[spec.name] = v
+        return out
+
+    def save(self, cfg: config.Config) -> None:
+        persist.save(self.path, self.diff(cfg))
+        self.saves += 1
+
+
+class RunSafety:
+    """The pieces of crash safety and signing that `vfc run` wires around its vehicle and autopilot."""
+
+    def __init__(self, args: argparse.Namespace, base: config.Config) -> None:
+        self.store = ParamStore(args.params, base) if args.params else None
+        self.cfg = self.store.load() if self.store else base
+        self.tlog: Any = None
+        self.signing: Any = None
+        self._args = args
+
+    def attach(self, vehicle: Any, ap: Any) -> None:
+        """Before ap.start(): hook persistence, the tlog and signing into the vehicle and the autopilot."""
+        args = self._args
+        if self.store is not None:
+            from vfc.vehicle import Severity
+
+            store = self.store
+
+            def persist_config(cfg: config.Config) -> None:
+                try:
+                    store.save(cfg)
+                except (OSError, ValueError) as exc:
+                    log.error("parameters not saved to %s: %s", store.path, exc)
+                    vehicle.notices.append((Severity.ERROR, f"Parameters not saved: {exc}"[:50]))
+
+            vehicle.on_config = persist_config
+        if args.tlog:
+            from vfc.mavlink.tlog import Tlog
+
+            self.tlog = Tlog(args.tlog)
+            self.tlog.attach(ap)
+        if args.signing_key:
+            from vfc.mavlink import signing
+
+            key = signing.read_key(args.signing_key)
+            allowed = signing.policy_ids(ap.d, args.signing_allow_unsigned.split(","))
+            state = args.signing_state or f"{args.signing_key}.timestamp"
+            self.signing = signing.Signing(key, allowed, state, args.signing_key)
+            self.signing.attach(ap)
+
+    def shutdown(self, vehicle: Any, ap: Any) -> float:
+        """Disarm, tell the links (STATUSTEXT, a last HEARTBEAT), save the signing timestamp, close the
+        tlog. Returns the seconds it took. The caller closes the links and the bus afterwards."""
+        t0 = time.perf_counter()
+        try:
+            if vehicle.armed:
+                vehicle.disarm(force=True, why="vfc stopped")
+            for sev, text in vehicle.drain_notices():
+                ap.statustext(int(sev), text)
+            ap.broadcast(ap.telemetry.heartbeat())
+        except Exception:  # never let a failing goodbye keep the logs open
+            log.exception("shutdown: telling the links failed")
+        if self.signing is not None:
+            self.signing.close()
+        if self.tlog is not None:
+            self.tlog.close()
+        return time.perf_counter() - t0
+
+
+def check_args(args: argparse.Namespace) -> None:
+    for opt in ("params", "tlog", "signing_key"):
+        v = getattr(args, opt)
+        if v is not None and Path(v).is_dir():
+            raise VfcError(f"--{opt.replace('_', '-')} {v}: is a folder, expected a file")

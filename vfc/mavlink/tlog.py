@@ -1,0 +1,106 @@
+"""A telemetry log of every frame sent and received, in pymavlink's tlog format (each record: an 8-byte
+big-endian wall-clock timestamp in microseconds, then the raw MAVLink frame), as MAVProxy and QGC write it.
+
+Writes are buffered and flushed to the operating system whenever a write finds the last flush FLUSH_S old
+(the vehicle sends a HEARTBEAT every second), so a kill loses at most about the last second.
+Received frames are logged as parsed (CRC checked); garbage and refused frames are not.
+"""
+
+from __future__ import annotations
+
+import struct
+import time
+from pathlib import Path
+from typing import Any
+
+from vfc.errors import VfcError
+
+FLUSH_S = 0.5
+_STAMP = struct.Struct(">Q")
+
+
+class Tlog:
+    """An append-only tlog file; `record(frame)` from the loop thread only."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        try:
+            self._fh: Any = open(self.path, "ab", buffering=1 << 16)  # noqa: SIM115 (closed by close())
+        except OSError as exc:
+            raise VfcError(f"--tlog {path}: cannot open ({exc.strerror or exc})") from None
+        self._last_flush = time.perf_counter()
+        self.frames = 0
+
+    def record(self, frame: bytes | bytearray) -> None:
+        fh = self._fh
+        if fh is None:
+            return
+        fh.write(_STAMP.pack(int(time.time() * 1e6)))
+        fh.write(frame)
+        self.frames += 1
+        now = time.perf_counter()
+        if now - self._last_flush >= FLUSH_S:
+            fh.flush()
+            self._last_flush = now
+
+    def flush(self) -> None:
+        if self._fh is not None:
+            self._fh.flush()
+
+    def close(self) -> None:
+        if self._fh is not None:
+            self._fh.close()
+            self._fh = None
+
+    # ---- wiring into an Autopilot -------------------------------------------------------------------
+    def attach(self, ap: Any) -> None:
+        """Log every frame the autopilot's channels send (their links wrapped) and every frame parsed."""
+        ap.channel_hooks.append(self._wrap_channel)
+        ap.rx_hooks.append(self._received)
+
+    def _wrap_channel(self, ch: Any) -> None:
+        link = _RecordingLink(ch.link, self)
+        ch.link = link
+        ch.mav.file = link
+
+    def _received(self, ch: Any, m: Any) -> None:
+        if m.get_type() != "BAD_DATA":
+            self.record(m.get_msgbuf())
+
+
+class _RecordingLink:
+    """A link whose writes are also recorded (everything else passes through)."""
+
+    def __init__(self, link: Any, tlog: Tlog) -> None:
+        self._link = link
+        self._tlog = tlog
+
+    def write(self, buf: bytes) -> None:
+        self._tlog.record(buf)
+        self._link.write(buf)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._link, name)
+
+
+def read(path: str | Path) -> list[tuple[int, bytes]]:
+    """(timestamp_us, frame) records of a tlog, parsed independently of the writer (frame length from the
+    MAVLink 1/2 header; a torn record at the end is dropped)."""
+    data = Path(path).read_bytes()
+    out: list[tuple[int, bytes]] = []
+    i = 0
+    while i + 8 + 3 <= len(data):
+        (ts,) = _STAMP.unpack_from(data, i)
+        j = i + 8
+        magic, plen = data[j], data[j + 1]
+        if magic == 0xFD:
+            n = 10 + plen + 2 + (13 if data[j + 2] & 1 else 0)
+        elif magic == 0xFE:
+            n = 6 + plen + 2
+        else:
+            raise ValueError(f"{path}: no MAVLink frame at byte {j}")
+        if j + n > len(data):
+            break
+        out.append((ts, data[j : j + n]))
+        i = j + n
+    return out
