@@ -260,6 +260,43 @@ def write_plots(cols: Cols, meta: dict, out: Path) -> list[str]:
     return files
 
 
+def write_overview(result: dict, meta: dict, out: Path, plots: list[str]) -> str:
+    """overview.png: the report on one page: its headline numbers above its main plots."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.image as mpimg
+    import matplotlib.pyplot as plt
+
+    t3, tr = result.get("table3"), result.get("tracking", {})
+    head = [meta.get("title", result["kind"])]
+    if t3:
+        for key, name in (("settling_time_s", "settling"), ("overshoot_pct", "overshoot"),
+                          ("recovery_time_s", "recovery")):  # fmt: skip
+            unit = "%" if key == "overshoot_pct" else "s"
+            vals = ", ".join(f"{a} {_f(t3[a][key], unit, 2)}" for a in ("x", "y", "z", "yaw"))
+            head.append(f"{name}: {vals}")
+        cmp = meta.get("sim_compare")
+        if cmp:
+            d = max(abs(lv - sv) for lv, sv in cmp.values() if lv is not None and sv is not None)
+            head.append(f"settling times agree with vfc sim within {d * 1000:.0f} ms")
+        head.append(f"Table 3 met: {'yes' if t3['pass'] else 'no'}")
+    if tr.get("samples"):
+        head.append(f"tracking RMSE {tr['rmse_3d_m'] * 100:.2f} cm 3D (max {tr['max_error_m'] * 100:.1f} cm)")
+    pick = [p for p in ("tracking.png", "path_xy.png", "rotors.png") if p in plots]
+    if t3:
+        pick = [p for p in ("tracking.png", "rotors.png") if p in plots]
+    fig = plt.figure(figsize=(6 * len(pick), 7.6))
+    fig.text(0.01, 0.99, "\n".join(head), va="top", ha="left", family="monospace", fontsize=11)
+    for i, p in enumerate(pick):
+        ax = fig.add_axes((i / len(pick), 0.0, 1 / len(pick), 0.80))
+        ax.imshow(mpimg.imread(out / p))
+        ax.axis("off")
+    fig.savefig(out / "overview.png", dpi=100)
+    plt.close(fig)
+    return "overview.png"
+
+
 def _f(v: float | None, unit: str, nd: int = 3) -> str:
     return "never" if v is None else f"{v:.{nd}f} {unit}"
 
@@ -352,6 +389,7 @@ def report(folder: str | Path) -> dict:
     result = analyse(cols, meta)
     tr = result["tracking"]
     plots = write_plots(cols, {**meta, "_tracking": tr if tr.get("samples") else None}, folder)
+    plots.insert(0, write_overview(result, meta, folder, plots))
     (folder / "metrics.json").write_text(json.dumps(result, indent=2) + "\n")
     (folder / "report.md").write_text(report_markdown(result, meta, plots))
     return result

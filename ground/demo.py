@@ -35,8 +35,8 @@ from ground.errors import GroundError
 from vfc.errors import VfcError
 
 # Telemetry asked for while recording: position and attitude every 4 ms of vehicle time (the settling
-# times' resolution), rotor speeds and torques at 50 Hz.
-DEMO_STREAMS = {32: 250.0, 30: 250.0, 375: 50.0}
+# times' resolution), rotor speeds and torques as often (their peaks are short).
+DEMO_STREAMS = {32: 250.0, 30: 250.0, 375: 250.0}
 
 
 def free_udp_ports(n: int) -> list[int]:
