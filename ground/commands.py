@@ -195,11 +195,18 @@ def _guard(args: argparse.Namespace, body: Callable[[Vehicle, Progress], int]) -
 
 def _fly(args: argparse.Namespace) -> int:
     def body(v: Vehicle, progress: Progress) -> int:
+        make_trajectory(args, (0.0, 0.0, 0.0), 0.0)  # a bad file or argument fails on the ground
         origin, yaw = airborne(v, args.alt, progress)
-        traj = make_trajectory(args, origin, yaw)  # before OFFBOARD: a bad file fails on the ground
+        traj = make_trajectory(args, origin, yaw)
         rec = Recording(v, Path(args.record), args.record_rate) if args.record else None
-        hold_offboard(v, origin, yaw, args.rate)
-        t0, t1 = fly(v, traj, args.rate, progress)
+        try:
+            hold_offboard(v, origin, yaw, args.rate)
+            t0, t1 = fly(v, traj, args.rate, progress)
+        except GroundError:
+            if rec is not None:  # keep what was recorded up to the failure
+                rec.meta.update(kind="recording", title=f"ground fly {traj.name} (failed)")
+                rec.close()
+            raise
         if args.land:
             progress.line("ground fly: landing")
             v.land()
