@@ -110,16 +110,21 @@ class Autopilot:
         """Read and answer everything waiting on every link, then the vehicle's notices."""
         own = (self.sysid, 1)
         for ch in self.channels:
-            for data in ch.link.read():
+            signed_only = ch.mav.signing.secret_key is not None
+            for i, data in enumerate(ch.link.read()):
                 try:
                     msgs = ch.mav.parse_buffer(data) or ()
                 except Exception as exc:  # pymavlink raises many kinds on malformed input
                     ch.bad += 1
                     log.debug("link %d: unparsable frame: %s", ch.index, exc)
                     continue
+                peer = False
                 for m in msgs:
                     for hook in self.rx_hooks:
                         hook(ch, m)
+                    if not peer and _valid(m, signed_only):
+                        ch.link.heard(i)  # replies go to senders of valid (signing on: signed) frames
+                        peer = True
                     if (m.get_srcSystem(), m.get_srcComponent()) == own:
                         continue
                     ch.rx += 1
@@ -216,6 +221,14 @@ class Autopilot:
                 0, m.get_srcSystem(), m.get_srcComponent(), list(reply)
             )
         )
+
+
+def _valid(m: Any, signed_only: bool) -> bool:
+    """A frame that CRC-checked as a known message (and, signing on, carried a good signature)."""
+    t = m.get_type()
+    if t == "BAD_DATA" or t.startswith("UNKNOWN_"):
+        return False
+    return m.get_signed() or not signed_only
 
 
 def _name(param_id: Any) -> str:

@@ -27,6 +27,7 @@ class UdpLink:
         self.peers: list[tuple[str, int]] = []
         self.sock: socket.socket | None = None
         self.errors = 0
+        self.sources: list[tuple[str, int]] = []  # sender of each datagram of the last read()
 
     def open(self) -> None:
         s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -45,6 +46,7 @@ class UdpLink:
 
     def read(self) -> list[bytes]:
         out: list[bytes] = []
+        self.sources = src = []
         s = self.sock
         if s is None:
             return out
@@ -57,8 +59,13 @@ class UdpLink:
                 self.errors += 1
                 continue
             out.append(data)
-            self._heard(addr)
+            src.append(addr)
         return out
+
+    def heard(self, i: int) -> None:
+        """Datagram i of the last read() held a valid frame: its sender becomes a peer (garbage never
+        makes one, so a flood of junk from many addresses cannot push the ground station out)."""
+        self._heard(self.sources[i])
 
     def _heard(self, addr: tuple[str, int]) -> None:
         peers = self.peers
@@ -102,6 +109,9 @@ class MavutilLink:
             self.conn = pymav.mavutil().mavlink_connection(self.url, autoreconnect=True)
         except Exception as exc:  # mavutil raises whatever the transport raises
             raise VfcError(f"link {self.url!r}: {exc}") from None
+
+    def heard(self, i: int) -> None:
+        pass  # mavutil keeps its own peer
 
     def read(self) -> list[bytes]:
         try:
