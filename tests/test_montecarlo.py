@@ -13,7 +13,6 @@ from vfc import config
 from vfc import sim as vsim
 from vfc.batch import simulate_batch
 from vfc.cli import main
-from vfc.control.pid import PIDCascade
 from vfc.montecarlo import SpecError, VarySpec, main_run, run, sample
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -129,16 +128,8 @@ def test_cli_contract(tmp_path, capsys):
     assert summary["n"] == 3 and summary["controller"] == "pid" and summary["seed"] == 2
 
 
-class _Cfg:
-    @staticmethod
-    def from_config(cfg):
-        return cfg
-
-
-def test_pid_batch_equals_float_pid(monkeypatch):
-    """The batch PID equals PIDCascade flown by vfc.sim.simulate's own loop (controller swapped in)."""
-    monkeypatch.setattr(vsim, "Gains", _Cfg)
-    monkeypatch.setattr(vsim, "Cascade", PIDCascade.from_config)
+def test_pid_batch_equals_float_pid():
+    """The batch PID equals PIDCascade flown by vfc.sim.simulate (control.controller = pid)."""
     pid = config.with_value(_base(), "CTL_CONTROLLER", "pid")
     cfgs = [pid, config.with_value(config.with_value(pid, "VEH_MASS", 0.85), "SCN_TAU_H", 0.03)]
     batch = simulate_batch(cfgs, 1.5, record=True)

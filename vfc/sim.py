@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from vfc.config import Config
-from vfc.control.cascade import Cascade, Gains
+from vfc.control.factory import make_controller
 from vfc.plant.dynamics import Plant, PlantParams
 from vfc.scenario import Scenario
 
@@ -66,7 +66,7 @@ def simulate(cfg: Config, duration: float | None = None) -> SimResult:
     steps = round(duration / dt)
     scn = Scenario.from_config(cfg)
     plant = Plant(PlantParams.from_config(cfg), scn.initial)
-    ctrl = Cascade(Gains.from_config(cfg), plant.x)
+    ctrl = make_controller(cfg, plant.x)
     sp = scn.setpoint
     xd, yd, zd = sp.pos_enu_m
     yaw_d = sp.yaw_rad

@@ -192,7 +192,7 @@ def attach_bus(cfg: BusConfig, vehicle: Vehicle, autopilot: Any, loop: Any) -> Z
     bus = ZenohBus(cfg, autopilot.sysid, vehicle.dt, info).start()
     vb = VehicleBus(bus, vehicle, mavlink_set_param(vehicle, autopilot), lambda: loop.stats)
     # Loop has no public way to add a task after construction; its task tuple is read when run() starts.
-    loop._tasks = (*loop._tasks, *vb.tasks(max(1, round(POLL_S / vehicle.dt))))
+    loop.add_tasks(vb.tasks(max(1, round(POLL_S / vehicle.dt))))
     return bus
 
 

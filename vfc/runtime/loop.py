@@ -27,6 +27,11 @@ class Task:
     phase: int = 0
 
 
+def _check(t: Task) -> None:
+    if t.divider < 1 or not 0 <= t.phase < t.divider:
+        raise ValueError(f"task {t.name}: divider {t.divider}, phase {t.phase}")
+
+
 class Loop:
     """Runs `tick()` at the base rate under a Clock, plus the tasks; stops on `stop()` or a tick budget."""
 
@@ -39,8 +44,7 @@ class Loop:
         log_every_s: float = 10.0,
     ) -> None:
         for t in tasks:
-            if t.divider < 1 or not 0 <= t.phase < t.divider:
-                raise ValueError(f"task {t.name}: divider {t.divider}, phase {t.phase}")
+            _check(t)
         self.clock = clock
         self.dt = dt
         self._tick = tick
@@ -50,6 +54,14 @@ class Loop:
         self._running = False
         self._log_every_s = log_every_s
         self._started = False
+
+    def add_tasks(self, tasks: list[Task] | tuple[Task, ...]) -> None:
+        """Add tasks (a backend attaching itself) before or between runs, never during one."""
+        if self._running:
+            raise RuntimeError("tasks cannot be added while the loop runs")
+        for t in tasks:
+            _check(t)
+        self._tasks = (*self._tasks, *tasks)
 
     def stop(self) -> None:
         """Ask the loop to return after the current tick (safe from a signal handler)."""
