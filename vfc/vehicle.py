@@ -503,6 +503,8 @@ class Vehicle:
         if self.landed is not Landed.ON_GROUND:
             return _deny("Takeoff denied: already flying")
         z = max(self.cfg.flight.takeoff_alt, z_m if z_m is not None else -math.inf)
+        if z > MAX_POS_M:
+            return _deny("Takeoff denied: altitude absurd")
         x = self.plant.x
         if not self._inside((x[0], x[1], z)):
             return _deny("Takeoff denied: altitude outside the geofence")
@@ -532,6 +534,8 @@ class Vehicle:
         gz = z_m if z_m is not None else x[2]
         if not _finite(gx, gy, gz) or (yaw_rad is not None and not math.isfinite(yaw_rad)):
             return _deny("Reposition denied: target not finite")
+        if max(abs(gx), abs(gy), abs(gz)) > MAX_POS_M:
+            return _deny("Reposition denied: target absurd")
         if not self._inside((gx, gy, gz)):
             return _deny("Reposition denied: target outside the geofence")
         self._enter(Mode.HOLD)
@@ -554,6 +558,9 @@ class Vehicle:
     # ---- missions ---------------------------------------------------------------------------------
     def set_mission(self, items: tuple[MissionItem, ...]) -> Reply:
         for it in items:
+            where = (*(it.xy_enu_m or ()), it.z_m or 0.0)
+            if not _finite(*where) or max(map(abs, where)) > MAX_POS_M:
+                return _deny(f"Mission denied: item {it.seq} not finite or absurdly far")
             if it.xy_enu_m is not None or it.z_m is not None:
                 x = self.plant.x
                 xy = it.xy_enu_m or (x[0], x[1])
