@@ -35,6 +35,7 @@ MISSION_START, GET_HOME, GET_INTERVAL, SET_INTERVAL, REQUEST_MESSAGE, REQUEST_CA
 USER_1, USER_2, USER_3, INJECT_FAILURE = 31010, 31011, 31012, 420
 FORCE_DISARM, FORCE_ARM = 21196.0, 2989.0
 FAILURE_UNIT_MOTOR = 101
+MIN_INTERVAL_S = 0.004  # SET_MESSAGE_INTERVAL faster than 250 Hz is clamped (no flood of our own)
 
 MAV_RESULT = {
     Result.ACCEPTED: 0,
@@ -158,7 +159,7 @@ def _get_home(ap: Any, ch: Any, cmd: Cmd) -> Reply:
 @_nan_denied(1, 2)
 def _set_interval(ap: Any, ch: Any, cmd: Cmd) -> Reply:
     msgid, us = int(cmd.p[0]), cmd.p[1]
-    interval = None if us == 0 else (-1.0 if us < 0 else us * 1e-6)
+    interval = None if us == 0 else (-1.0 if us < 0 else max(us * 1e-6, MIN_INTERVAL_S))
     if not ap.scheduler.set_interval(ch, msgid, interval, ap.vehicle.k):
         return Reply(Result.DENIED, f"Message {msgid}: not a stream vfc sends")
     return Reply(Result.ACCEPTED)
