@@ -94,14 +94,33 @@ class BusConfig:
 
 
 def open_session(cfg: BusConfig) -> Any:
-    """Open a Zenoh session for cfg; a failure is a ConfigError naming the endpoints."""
+    """Open a Zenoh session for cfg; a failure is a ConfigError naming the endpoints.
+
+    Every session is also closed at interpreter exit if its owner did not (an open Zenoh session keeps
+    non-daemon threads that would hang the exit, e.g. after an exception skipped a close()).
+    """
     import zenoh
 
     try:
-        return zenoh.open(cfg.zenoh_config())
+        session = zenoh.open(cfg.zenoh_config())
     except zenoh.ZError as exc:
         where = ", ".join(cfg.connect or cfg.listen) or cfg.config_file or "-"
         raise ConfigError("zenoh", where, f"cannot open the session: {exc}") from None
+    _close_at_exit(session)
+    return session
+
+
+def _close_at_exit(session: Any) -> None:
+    """Close `session` when the interpreter shuts down, before it joins non-daemon threads (a session
+    already closed by its owner closes again as a no-op; Zenoh sessions take no weak references)."""
+
+    def close() -> None:
+        with contextlib.suppress(Exception):
+            session.close()
+
+    # threading._register_atexit runs before threading joins non-daemon threads (atexit runs after,
+    # too late); concurrent.futures relies on it the same way.
+    threading._register_atexit(close)  # type: ignore[attr-defined]
 
 
 # --- what poll() hands to the loop --------------------------------------------------------------------

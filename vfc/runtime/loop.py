@@ -52,12 +52,13 @@ class Loop:
         self.k = 0
         self.stats = LoopStats()
         self._running = False
+        self._in_run = False  # inside run(): the task tuple is in use
         self._log_every_s = log_every_s
         self._started = False
 
     def add_tasks(self, tasks: list[Task] | tuple[Task, ...]) -> None:
         """Add tasks (a backend attaching itself) before or between runs, never during one."""
-        if self._running:
+        if self._in_run:
             raise RuntimeError("tasks cannot be added while the loop runs")
         for t in tasks:
             _check(t)
@@ -87,6 +88,7 @@ class Loop:
         next_log = wall0 + self._log_every_s
         k = self.k
         self._running = True
+        self._in_run = True
         late_n, worst = 0, st.worst_late_s
         try:
             while self._running and (end is None or k < end):
@@ -107,6 +109,7 @@ class Loop:
                     wall0, late_n = perf(), 0
                     log.info("loop: %s", st.line())
         finally:
+            self._in_run = False
             self._fold(k, wall0, late_n, worst)
 
     def _fold(self, k: int, wall0: float, late_n: int, worst: float) -> None:
