@@ -23,9 +23,12 @@ _TWO_PI = 2.0 * math.pi
 
 
 def wrap_pi(a: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-    """Angle wrapped to [-pi, pi): (a + pi) mod 2 pi - pi, as filters.wrap_pi."""
+    """Angle wrapped to [-pi, pi): (a + pi) mod 2 pi - pi, as filters.wrap_pi. When every a + pi is
+    already in [0, 2 pi) the remainder is that value exactly (fmod), so it is skipped."""
     out = _add(a, _PI, out=out)
-    np.remainder(out, _TWO_PI, out=out)
+    lo, hi = out.min(), out.max()
+    if not (lo >= 0.0 and hi < _TWO_PI):  # NaN goes to the remainder too
+        np.remainder(out, _TWO_PI, out=out)
     return _sub(out, _PI, out=out)
 
 
@@ -269,7 +272,7 @@ class BatchCascade:
         return roll, pitch, limited
 
     # Attitude loop -------------------------------------------------------------------------------------
-    def _attitude(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _attitude(self, x: np.ndarray, trig: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """u2 = J (v - f2), v = -gamma s - xi s^mu + Phi_d'' - d_hat - alpha e' - lambda-dot (attitude.
         attitude_law); body form Omega' = v, Euler form Omega' = W^-1 (v - W' Omega). Returns (tau_a, s2)."""
         p = self.p
@@ -285,7 +288,10 @@ class BatchCascade:
         if exact:
             ph, th = euler[0], euler[1]
             pr, qr, rr = rate[0], rate[1], rate[2]
-            sph, cph, sth, cth = np.sin(ph), np.cos(ph), np.sin(th), np.cos(th)
+            if trig is None:
+                sph, cph, sth, cth = np.sin(ph), np.cos(ph), np.sin(th), np.cos(th)
+            else:  # the plant's sin / cos of this state (BatchPlant.trig): the same values
+                sph, sth, cph, cth = trig[0], trig[1], trig[3], trig[4]
             icth = 1.0 / cth
             tth = sth * icth
             a = qr * sph + rr * cph
@@ -493,9 +499,10 @@ class BatchCascade:
             _add(self.integ, t, out=self.integ)
         return tau
 
-    def update(self, x: np.ndarray) -> np.ndarray:
+    def update(self, x: np.ndarray, trig: np.ndarray | None = None) -> np.ndarray:
         """One tick of all three loops for state x (16, N); returns tau_cmd (4, N) before sat (a view
-        this object reuses: copy it to keep it)."""
+        this object reuses: copy it to keep it). trig: sin and cos of x[6:9] as BatchPlant.trig gives
+        them (computed here when absent)."""
         p = self.p
         dt = self.dt
         with np.errstate(all="ignore"):
@@ -525,7 +532,7 @@ class BatchCascade:
             _add(av, target, out=av)
             _mul(av, dt, out=target)
             _add(ax, target, out=ax)
-            tau_a, s2 = self._attitude(x)
+            tau_a, s2 = self._attitude(x, trig)
             _mul(p.att_r, s2, out=t3)
             _mul(t3, dt, out=t3)
             _add(self.d2, t3, out=self.d2)

@@ -51,7 +51,19 @@ class MetricsAccumulator:
         self.within = np.ones(n, dtype=bool)
         self.control_lost = np.full(n, np.nan)  # s, NaN: never
         self._err = np.empty((4, n))
+        self._abs = np.empty((4, n))
         self._out = np.empty((4, n), dtype=bool)
+        self._sat4 = np.empty((4, n), dtype=bool)
+        self._g1 = np.empty(n, dtype=bool)
+        self._d2 = np.empty(n)
+        self._tilt = np.empty((2, n))
+        self._tmax = np.empty(n)
+        self._tau_h4 = np.ascontiguousarray(np.broadcast_to(self.tau_h, (4, n)))
+        self._tau_b4 = np.ascontiguousarray(np.broadcast_to(self.tau_b, (4, n)))
+        self._peak_cmd4 = np.full((4, n), -np.inf)
+        self._min_cmd4 = np.full((4, n), np.inf)
+        self._peak_app4 = np.full((4, n), -np.inf)
+        self._min_app4 = np.full((4, n), np.inf)
 
     def add(
         self,
@@ -78,30 +90,34 @@ class MetricsAccumulator:
             # control_lost_at: first row flipped past 90 deg or flown LOST_DISTANCE_M beyond the span.
             e = self._err[:3]
             np.subtract(y[:3], self.target[:3], out=e)
-            d2 = e[0] ** 2 + e[1] ** 2 + e[2] ** 2
-            gone = (np.abs(tilt) > _LOST_TILT).any(axis=0) | (d2 > self.lost_limit)
-            np.copyto(self.control_lost, t, where=gone & np.isnan(self.control_lost))
+            np.multiply(e, e, out=e)
+            d2 = np.add.reduce(e, axis=0, out=self._d2)  # (e0^2 + e1^2) + e2^2
+            np.abs(tilt, out=self._tilt)
+            tmax = np.maximum(self._tilt[0], self._tilt[1], out=self._tmax)
+            gone = np.greater(tmax, _LOST_TILT, out=self._g1)
+            np.logical_or(gone, d2 > self.lost_limit, out=gone)
+            if gone.any():
+                np.copyto(self.control_lost, t, where=gone & np.isnan(self.control_lost))
         self._times.append(t)
         err, out = self._err, self._out
         np.subtract(y, self.target, out=err)
         pre = t < self.pulse_s  # row index below the first one at or after the pulse
-        np.greater(np.abs(err), self.band, out=out)
-        if pre.any():
+        np.greater(np.abs(err, out=self._abs), self.band, out=out)
+        all_pre = pre.all()
+        if all_pre or pre.any():
             self.pre_count += pre
-            m = out & pre
-            np.copyto(self.last_out_pre, k, where=m)
+            np.copyto(self.last_out_pre, k, where=out if all_pre else out & pre)
             np.multiply(err, self.sign, out=err)
-            np.copyto(self.over, err, where=pre & (err > self.over))
-        if not pre.all():
+            np.copyto(self.over, err, where=(err > self.over) if all_pre else pre & (err > self.over))
+        if not all_pre:
             np.copyto(self.last_out_post, k, where=out & ~pre)
-        sat = np.logical_or(tau_cmd > self.tau_h, tau_cmd < self.tau_b).any(axis=0)
-        self.sat_ticks += sat
-        np.maximum(self.peak_cmd, tau_cmd.max(axis=0), out=self.peak_cmd)
-        np.minimum(self.min_cmd, tau_cmd.min(axis=0), out=self.min_cmd)
-        np.maximum(self.peak_app, tau_app.max(axis=0), out=self.peak_app)
-        np.minimum(self.min_app, tau_app.min(axis=0), out=self.min_app)
-        inside = np.logical_and(tau_app >= self.tau_b, tau_app <= self.tau_h).all(axis=0)
-        np.logical_and(self.within, inside, out=self.within)
+        # Torque extremes kept per rotor (reduced over the rotors in finish); saturated ticks counted here.
+        sat = np.logical_or(tau_cmd > self._tau_h4, tau_cmd < self._tau_b4, out=self._sat4)
+        self.sat_ticks += np.logical_or.reduce(sat, axis=0, out=self._g1)
+        np.maximum(self._peak_cmd4, tau_cmd, out=self._peak_cmd4)
+        np.minimum(self._min_cmd4, tau_cmd, out=self._min_cmd4)
+        np.maximum(self._peak_app4, tau_app, out=self._peak_app4)
+        np.minimum(self._min_app4, tau_app, out=self._min_app4)
         self.count = k + 1
 
     def finish(self) -> dict[str, np.ndarray]:
@@ -110,6 +126,12 @@ class MetricsAccumulator:
         n_rows = self.count
         if n_rows == 0:
             raise ValueError("no rows were added")
+        self.peak_cmd = self._peak_cmd4.max(axis=0)
+        self.min_cmd = self._min_cmd4.min(axis=0)
+        self.peak_app = self._peak_app4.max(axis=0)
+        self.min_app = self._min_app4.min(axis=0)
+        inside = (self._min_app4 >= self._tau_b4) & (self._peak_app4 <= self._tau_h4)
+        self.within = inside.all(axis=0)
         times = np.array(self._times)
         res: dict[str, np.ndarray] = {}
         pre = self.pre_count

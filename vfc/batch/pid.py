@@ -60,7 +60,7 @@ class BatchPID(BatchCascade):
         self.vel_prev = x[3:6].copy()
         self.rate_prev = x[9:12].copy()
 
-    def update(self, x: np.ndarray) -> np.ndarray:
+    def update(self, x: np.ndarray, trig: np.ndarray | None = None) -> np.ndarray:
         p, dt = self.p, self.dt
         with np.errstate(all="ignore"):
             # Position P -> velocity setpoint, horizontal norm and vertical limited.

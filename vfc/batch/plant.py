@@ -42,8 +42,14 @@ class BatchPlant:
         self._any_lost = False
         self._k = [np.empty_like(self.x) for _ in range(4)]
         self._xs = np.empty_like(self.x)
-        self._sin = np.empty((3, n))
-        self._cos = np.empty((3, n))
+        self._trig = np.empty((6, n))  # sin, cos of a stage's Euler angles
+        self._trig0 = np.empty((6, n))  # sin, cos of the current state's (trig())
+        self._trig_valid = False
+        self._e2 = np.empty((2, n))
+        self._g2 = np.empty((2, n))
+        self._kj2 = np.stack([p.k_jyz, p.k_jzx])
+        self._kg2 = np.stack([p.k_gx, -p.k_gy])  # a - k w == a + (-k) w exactly
+        self._kl2 = np.stack([p.k_lx, p.k_ly])
         self._q = np.empty((4, n))
         self._u = np.empty((4, n))  # rotor input u_i, rad/s^2
         r4 = lambda a: np.ascontiguousarray(np.broadcast_to(a, (4, n)))  # noqa: E731
@@ -79,39 +85,49 @@ class BatchPlant:
         np.copyto(self.rotor_dist, rotor_torque_nm, where=w)
         np.copyto(self.wind, wind_enu_mps, where=w)
 
-    def _f(self, x: np.ndarray, out: np.ndarray) -> None:
-        """out = x' for stage state x (16, N): make_kernel's derivative, column by column (paper's model)."""
+    def trig(self) -> np.ndarray:
+        """sin and cos of the current state's Euler angles, (6, N): rows sin(phi, theta, psi), cos(phi,
+        theta, psi). Computed once per tick: the controller reads it and the first RK4 stage reuses it."""
+        if not self._trig_valid:
+            np.sin(self.x[6:9], out=self._trig0[0:3])
+            np.cos(self.x[6:9], out=self._trig0[3:6])
+            self._trig_valid = True
+        return self._trig0
+
+    def _f(self, x: np.ndarray, out: np.ndarray, trig: np.ndarray | None = None) -> None:
+        """out = x' for stage state x (16, N): make_kernel's derivative, column by column (paper's model).
+
+        Same float operations in the same order per vehicle as the single-vehicle kernel; the rows of
+        the three axes / four rotors that share an operation are computed by one numpy call on a
+        (k, N) block (elementwise, so each value is what the separate calls gave)."""
         p = self.p
         mul, add, sub = _mul, _add, _sub
         t1 = self._t1
         np.copyto(out[0:3], x[3:6])
-        s = np.sin(x[6:9], out=self._sin)
-        c = np.cos(x[6:9], out=self._cos)
-        sph, sth, sps = s[0], s[1], s[2]
-        cph, cth, cps = c[0], c[1], c[2]
+        if trig is None:
+            trig = self._trig
+            np.sin(x[6:9], out=trig[0:3])
+            np.cos(x[6:9], out=trig[3:6])
+        # rows of trig: 0 sin phi, 1 sin theta, 2 sin psi, 3 cos phi, 4 cos theta, 5 cos psi
+        sph, sth = trig[0], trig[1]
+        cph, cth = trig[3], trig[4]
         w = x[12:16]
         q = mul(w, w, out=self._q)
-        q1, q2, q3, q4 = q[0], q[1], q[2], q[3]
         # Thrust from the mixing matrix (paper, [T; tau_a] = M w^2): T/m = b/m sum w_i^2.
-        tm = add(q1, q2, out=self._tm)
-        add(tm, q3, out=tm)
-        add(tm, q4, out=tm)
+        tm = np.add.reduce(q, axis=0, out=self._tm)  # ((q1 + q2) + q3) + q4
         mul(p.bm, tm, out=tm)
         # Translational dynamics V' = -g e_z - C_d/m |V| V + T/m R e_z + D1, drag on air-relative V.
         r = sub(x[3:6], self.wind, out=self._r)
         rr = mul(r, r, out=self._rr)
-        kd = add(rr[0], rr[1], out=self._kd)
-        add(kd, rr[2], out=kd)
+        kd = np.add.reduce(rr, axis=0, out=self._kd)
         np.sqrt(kd, out=kd)
         mul(p.cdm, kd, out=kd)
         csc = mul(cph, sth, out=self._csc)
         d = self._dir
-        mul(csc, cps, out=d[0])
-        mul(sph, sps, out=t1)
-        add(d[0], t1, out=d[0])
-        mul(csc, sps, out=d[1])
-        mul(sph, cps, out=t1)
-        sub(d[1], t1, out=d[1])
+        mul(csc, trig[5::-3], out=d[0:2])  # c_ph s_th (c_psi, s_psi)
+        e01 = mul(sph, trig[2::3], out=self._e2)  # s_ph (s_psi, c_psi)
+        add(d[0], e01[0], out=d[0])
+        sub(d[1], e01[1], out=d[1])
         mul(cph, cth, out=d[2])
         acc = out[3:6]
         mul(tm, d, out=acc)
@@ -121,46 +137,36 @@ class BatchPlant:
         add(acc, self.acc_dist, out=acc)
         # Exact ZYX Euler kinematics Phi' = W(Phi) Omega (PAPER-NOTES 6).
         pr, qr, rr_ = x[9], x[10], x[11]
-        a = mul(qr, sph, out=self._a)
-        mul(rr_, cph, out=t1)
-        add(a, t1, out=a)
+        qrr = x[10:12]
+        e01 = mul(qrr, trig[0::3], out=e01)  # (q s_ph, r c_ph)
+        a = add(e01[0], e01[1], out=self._a)
         icth = _div(1.0, cth, out=self._icth)
         mul(a, sth, out=t1)
         mul(t1, icth, out=t1)
         add(pr, t1, out=out[6])
-        mul(qr, cph, out=out[7])
-        mul(rr_, sph, out=t1)
-        sub(out[7], t1, out=out[7])
+        e01 = mul(qrr, trig[3::-3], out=e01)  # (q c_ph, r s_ph)
+        sub(e01[0], e01[1], out=out[7])
         mul(a, icth, out=out[8])
         # Rotational dynamics J Omega' = -Omega x J Omega + sum((-1)^i w_i j_r) Omega x e3 + tau_a,
         # every term divided by J; tau_a from the mixer: l b (w4^2 - w2^2), l b (w3^2 - w1^2), k_m (...).
         wg = add(w[1], w[3], out=self._wg)
         sub(wg, w[0], out=wg)
         sub(wg, w[2], out=wg)
-        o = out[9]
-        mul(p.k_jyz, rr_, out=o)
-        mul(p.k_gx, wg, out=t1)
-        add(o, t1, out=o)
-        mul(o, qr, out=o)
-        sub(q4, q2, out=t1)
-        mul(p.k_lx, t1, out=t1)
-        add(o, t1, out=o)
-        add(o, self.torque_dist[0], out=o)
-        o = out[10]
-        mul(p.k_jzx, rr_, out=o)
-        mul(p.k_gy, wg, out=t1)
-        sub(o, t1, out=o)
-        mul(o, pr, out=o)
-        sub(q3, q1, out=t1)
-        mul(p.k_ly, t1, out=t1)
-        add(o, t1, out=o)
-        add(o, self.torque_dist[1], out=o)
+        o = out[9:11]  # roll and pitch rows together
+        mul(self._kj2, rr_, out=o)  # (k_jyz r, k_jzx r)
+        g2 = mul(self._kg2, wg, out=self._g2)  # (k_gx wg, -k_gy wg)
+        add(o, g2, out=o)
+        mul(o, x[10:8:-1], out=o)  # (.. q, .. p)
+        sub(q[3:1:-1], q[1::-1], out=g2)  # (q4 - q2, q3 - q1)
+        mul(self._kl2, g2, out=g2)
+        add(o, g2, out=o)
+        add(o, self.torque_dist[0:2], out=o)
         o = out[11]
         mul(p.k_jxy, pr, out=o)
         mul(o, qr, out=o)
-        add(q2, q4, out=t1)
-        sub(t1, q1, out=t1)
-        sub(t1, q3, out=t1)
+        add(q[1], q[3], out=t1)
+        sub(t1, q[0], out=t1)
+        sub(t1, q[2], out=t1)
         mul(p.k_kz, t1, out=t1)
         add(o, t1, out=o)
         add(o, self.torque_dist[2], out=o)
@@ -193,7 +199,7 @@ class BatchPlant:
         h2 = 0.5 * dt
         f = self._f
         with np.errstate(all="ignore"):
-            f(x, k1)
+            f(x, k1, self.trig())
             _mul(k1, h2, out=xs)
             _add(x, xs, out=xs)
             f(xs, k2)
@@ -232,3 +238,4 @@ class BatchPlant:
         if self._any_lost:
             np.copyto(n, x, where=self.lost)
         self.x, self._n = n, x
+        self._trig_valid = False

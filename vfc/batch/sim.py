@@ -8,6 +8,7 @@ metrics accumulator and, when asked, to a recorded history.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -132,12 +133,13 @@ def simulate_batch(
                 plant.set_disturbance(zeros3, zeros3, zeros4, wind, where=switch_off)
             active = on
         x = plant.x
-        cmd = ctrl.update(x)
-        np.isfinite(cmd).all(axis=0, out=good)
-        if good.all():
+        cmd = ctrl.update(x, plant.trig())
+        # A finite sum means every entry is finite (NaN and inf propagate); else check them one by one.
+        if math.isfinite(np.add.reduce(cmd, axis=None)) or np.isfinite(cmd).all(axis=0, out=good).all():
             np.copyto(tau, cmd)
             np.copyto(last_good, cmd)
         else:  # NaN never reaches the plant
+            np.isfinite(cmd).all(axis=0, out=good)
             bad_count += ~good
             np.copyto(tau, np.where(good, cmd, last_good))
             np.copyto(last_good, tau)
