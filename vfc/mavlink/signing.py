@@ -100,6 +100,8 @@ class Signing:
     def attach(self, ap: Any) -> None:
         """Sign on every channel the autopilot opens; refuse unsigned input; answer SETUP_SIGNING."""
         self.ap = ap
+        for ch in ap.channels:  # already open (an Autopilot started before signing was attached)
+            self._setup_channel(ch)
         ap.channel_hooks.append(self._setup_channel)
         ap.rx_hooks.append(self._received)
         ap.handle("SETUP_SIGNING", self._setup_signing)
