@@ -158,6 +158,7 @@ def run(args: argparse.Namespace) -> int:
     progress = Progress()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    args.config = str(vconfig.resolve(args.config))
     try:
         cfg = vconfig.load(args.config)
     except VfcError as exc:
@@ -206,7 +207,7 @@ def run(args: argparse.Namespace) -> int:
 def register(sub: Any) -> None:
     d = sub.add_parser("demo", help="start vfc run, fly the paper's scenario over MAVLink, record, report")
     d.add_argument("--out", default="out/demo", help="folder for the recording and report (default out/demo)")
-    d.add_argument("--config", default="configs/consistent.toml", help="vehicle config (default consistent)")
+    d.add_argument("--config", default="consistent", help="config file or preset (consistent, paper)")
     d.add_argument("--speed", default="4", help="vfc run --speed (default 4 times real time)")
     d.add_argument("--hold", type=float, default=4.0, help="s to hold before the step (default 4)")
     d.add_argument("--timeout", type=float, default=20.0, help="s to wait for the vehicle (default 20)")

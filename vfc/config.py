@@ -475,9 +475,21 @@ def build(values: dict[str, dict[str, Any]], source: str = "<defaults>") -> Conf
     return Config(**sections, source=source)
 
 
+PRESETS_DIR = Path(__file__).resolve().parents[1] / "configs"  # the checkout's configs/ (paper, consistent)
+
+
+def resolve(path_or_preset: str | Path) -> Path:
+    """A config path as given if it exists, else a preset by name from configs/ ('consistent', 'paper')."""
+    path = Path(path_or_preset)
+    if not path.exists() and path.parent == Path(".") and (PRESETS_DIR / f"{path.stem}.toml").is_file():
+        return PRESETS_DIR / f"{path.stem}.toml"
+    return path
+
+
 def load(path: str | Path) -> Config:
-    """Read and validate a TOML config; any problem raises ConfigError naming the file and key."""
-    path = Path(path)
+    """Read and validate a TOML config (a path, or a preset name); problems raise ConfigError naming the
+    file and key."""
+    path = resolve(path)
     try:
         with path.open("rb") as fh:
             raw = tomllib.load(fh)
