@@ -30,6 +30,7 @@ MAX_VEL_MPS = 50.0
 MAX_ACC_MPS2 = 50.0
 MAX_YAW_RAD = 4.0 * math.pi
 MAX_YAW_RATE_RADS = 20.0
+CRASH_TILT_RAD = math.pi / 2  # roll or pitch beyond this in flight: crashed (vfc.metrics' flip)
 YAW_RATE_NAV_RADS = 1.5  # yaw rate of the navigator's own moves (take-off, missions, RTL)
 ACC_HOR_MPS2 = 1.0  # acceleration limit of the navigator's horizontal reference
 ACC_VER_MPS2 = 1.0  # and of its vertical one
@@ -202,6 +203,7 @@ class Vehicle:
         self._throttled: dict[str, float] = {}
         # Called with every accepted configuration before set_config returns (vfc run persists it).
         self.on_config: Callable[[Config], None] | None = None
+        self.crashed_at: float | None = None  # time the vehicle flipped (reported until a forced arm)
         self._set_plant_constants()
 
     # ---- time and state -------------------------------------------------------------------------
@@ -411,6 +413,8 @@ class Vehicle:
         if not force:
             if self.plant.lost_at is not None:
                 return _deny("Arming denied: vehicle lost (restart vfc)")
+            if self.crashed_at is not None:
+                return _deny("Arming denied: crashed (force-arm to fly again)")
             if self.landed is not Landed.ON_GROUND:
                 return _deny("Arming denied: not landed")
             if any(self._failed):
@@ -420,6 +424,7 @@ class Vehicle:
             if self.mode is Mode.MISSION and not self.mission:
                 return _deny("Arming denied: no mission")
         self.armed = True
+        self.crashed_at = None
         self._arm_t = self.t
         self._flew = False
         self._land_t = None
@@ -691,6 +696,10 @@ class Vehicle:
         if self.plant.lost_at is not None and self.armed:
             self._notice(Severity.EMERGENCY, "Vehicle lost: the simulation diverged")
             self.disarm(force=True, why="vehicle lost")
+        if self.armed and self.motors is Motors.FLY and max(abs(x[6]), abs(x[7])) > CRASH_TILT_RAD:
+            self.crashed_at = t  # flipped: a disturbance or failure beyond what the controller rejects
+            self._notice(Severity.EMERGENCY, "Crash: vehicle flipped, motors off")
+            self.disarm(force=True, why="crash")
         if not self.armed:
             self.motors = Motors.OFF
             self._settle_landed(x)

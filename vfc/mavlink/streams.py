@@ -96,7 +96,7 @@ class Telemetry:
         v = self.v
         d = self.d
         base = d.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (d.MAV_MODE_FLAG_SAFETY_ARMED if v.armed else 0)
-        if v.plant.lost_at is not None:
+        if v.plant.lost_at is not None or v.crashed_at is not None:
             status = d.MAV_STATE_EMERGENCY
         else:
             status = d.MAV_STATE_ACTIVE if v.armed else d.MAV_STATE_STANDBY
