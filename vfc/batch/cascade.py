@@ -159,6 +159,8 @@ class BatchCascade:
         self._pos = _NFTSM(p.pos_lam, p.pos_alpha, p.pos_gamma, p.pos_xi, p.pos_mu, (3, n))
         self._att = _NFTSM(p.att_lam, p.att_alpha, p.att_gamma, p.att_xi, p.att_mu, (3, n))
         self._any_exact = bool(p.exact.any())
+        self._all_exact = bool(p.exact.all())
+        self._all_aw_ordered = bool(p.antiwindup.all() and np.all(p.tau_b <= p.tau_h))
         self._mixed_blayer = bool((p.blayer > 0.0).any())
         self._any_aw = bool(p.antiwindup.any())
         self.r4 = _Rows4(p)
@@ -228,7 +230,8 @@ class BatchCascade:
         np.copyto(uz, u1[2])
         limited, cond = self._b1[0], self._b1[1]
         np.less(uz, p.az_min, out=limited)
-        np.copyto(uz, p.az_min, where=limited)
+        if limited.any():
+            np.copyto(uz, p.az_min, where=limited)
         h, hmax, k, norm, t = s1[5], s1[6], s1[7], s1[8], s1[9]
         _mul(ux, ux, out=h)
         _mul(uy, uy, out=t)
@@ -260,8 +263,7 @@ class BatchCascade:
         _mul(uy, self.cps, out=t)
         _sub(roll, t, out=roll)
         _div(roll, norm, out=roll)
-        np.copyto(roll, 1.0, where=roll > 1.0)
-        np.copyto(roll, -1.0, where=roll < -1.0)
+        np.clip(roll, -1.0, 1.0, out=roll)  # 1 if > 1, -1 if < -1, NaN kept: the float code's clamp
         np.arcsin(roll, out=roll)
         pitch = s1[11]
         _mul(ux, self.cps, out=pitch)
@@ -299,7 +301,8 @@ class BatchCascade:
             dphi[0] = pr + a * tth
             dphi[1] = qr * cph - rr * sph
             dphi[2] = a * icth
-            np.copyto(dphi, rate, where=~p.exact)
+            if not self._all_exact:
+                np.copyto(dphi, rate, where=~p.exact)
             _sub(dphi, dref, out=de)
         else:
             _sub(rate, dref, out=de)
@@ -320,7 +323,8 @@ class BatchCascade:
             dw[0] = b0 - sth * b2
             dw[1] = cph * b1 + sph * cth * b2
             dw[2] = -sph * b1 + cph * cth * b2
-            np.copyto(dw, v, where=~p.exact)
+            if not self._all_exact:
+                np.copyto(dw, v, where=~p.exact)
         else:
             dw = v
         s1 = self._s1
@@ -481,8 +485,11 @@ class BatchCascade:
             np.logical_and(hi, p.antiwindup, out=hi)
             np.less(tau, p.tau_b, out=lo)
             np.logical_and(lo, p.antiwindup, out=lo)
-            np.copyto(drive, p.tau_h, where=hi)
-            np.copyto(drive, p.tau_b, where=lo)
+            if self._all_aw_ordered:  # the same as the two masked copies when tau_b <= tau_h
+                np.clip(drive, p.tau_b, p.tau_h, out=drive)
+            else:
+                np.copyto(drive, p.tau_h, where=hi)
+                np.copyto(drive, p.tau_b, where=lo)
             # integrate unless saturated in the direction e asks: above, only e >= 0; below, only e <= 0
             np.logical_and(hi, np.less(e, 0.0, out=stop), out=hi)
             np.logical_and(lo, np.greater(e, 0.0, out=stop), out=lo)
@@ -494,7 +501,10 @@ class BatchCascade:
         _add(self.z, drive, out=self.z)
         _mul(e, dt, out=t)
         if self._any_aw:
-            np.add(self.integ, t, out=self.integ, where=~stop)
+            if stop.any():
+                np.add(self.integ, t, out=self.integ, where=~stop)
+            else:
+                _add(self.integ, t, out=self.integ)
         else:
             _add(self.integ, t, out=self.integ)
         return tau
@@ -513,7 +523,11 @@ class BatchCascade:
             _mul(p.pos_r, s1, out=t3)
             _mul(t3, dt, out=t3)
             if self._any_aw:
-                np.add(self.d1, t3, out=self.d1, where=~(limited & p.antiwindup))
+                hold = np.logical_and(limited, p.antiwindup, out=limited)
+                if hold.any():
+                    np.add(self.d1, t3, out=self.d1, where=~hold)
+                else:
+                    _add(self.d1, t3, out=self.d1)
             else:
                 _add(self.d1, t3, out=self.d1)
             # Command filter: Phi_d, Phi_d', Phi_d'' (filters.second_order, PAPER-NOTES 7).

@@ -52,6 +52,9 @@ class MetricsAccumulator:
         self.control_lost = np.full(n, np.nan)  # s, NaN: never
         self._err = np.empty((4, n))
         self._abs = np.empty((4, n))
+        self._k1 = np.empty((4, n), dtype=np.int64)
+        self._last_pre1 = np.zeros((4, n), dtype=np.int64)  # last_out_pre + 1
+        self._last_post1 = np.zeros((4, n), dtype=np.int64)
         self._out = np.empty((4, n), dtype=bool)
         self._sat4 = np.empty((4, n), dtype=bool)
         self._g1 = np.empty(n, dtype=bool)
@@ -104,13 +107,21 @@ class MetricsAccumulator:
         pre = t < self.pulse_s  # row index below the first one at or after the pulse
         np.greater(np.abs(err, out=self._abs), self.band, out=out)
         all_pre = pre.all()
+        # last tick outside the band, kept as k + 1 (0: never) by a max: k only grows, and a masked
+        # copy costs as much per element as a sin.
+        k1 = self._k1
         if all_pre or pre.any():
             self.pre_count += pre
-            np.copyto(self.last_out_pre, k, where=out if all_pre else out & pre)
+            np.multiply(out if all_pre else out & pre, k + 1, out=k1)
+            np.maximum(self._last_pre1, k1, out=self._last_pre1)
             np.multiply(err, self.sign, out=err)
-            np.copyto(self.over, err, where=(err > self.over) if all_pre else pre & (err > self.over))
+            if all_pre:
+                np.fmax(self.over, err, out=self.over)  # err where err > over (NaN ignored)
+            else:
+                np.copyto(self.over, err, where=pre & (err > self.over))
         if not all_pre:
-            np.copyto(self.last_out_post, k, where=out & ~pre)
+            np.multiply(out & ~pre, k + 1, out=k1)
+            np.maximum(self._last_post1, k1, out=self._last_post1)
         # Torque extremes kept per rotor (reduced over the rotors in finish); saturated ticks counted here.
         sat = np.logical_or(tau_cmd > self._tau_h4, tau_cmd < self._tau_b4, out=self._sat4)
         self.sat_ticks += np.logical_or.reduce(sat, axis=0, out=self._g1)
@@ -126,6 +137,8 @@ class MetricsAccumulator:
         n_rows = self.count
         if n_rows == 0:
             raise ValueError("no rows were added")
+        self.last_out_pre = self._last_pre1 - 1
+        self.last_out_post = self._last_post1 - 1
         self.peak_cmd = self._peak_cmd4.max(axis=0)
         self.min_cmd = self._min_cmd4.min(axis=0)
         self.peak_app = self._peak_app4.max(axis=0)

@@ -17,11 +17,9 @@ from vfc.config import Config
 
 
 def _clip(v: np.ndarray, lim: np.ndarray) -> np.ndarray:
-    """lim if v > lim else -lim if v < -lim else v (pid._clip), in place."""
-    np.copyto(v, lim, where=v > lim)
-    neg = -lim
-    np.copyto(v, neg, where=v < neg)
-    return v
+    """lim if v > lim else -lim if v < -lim else v (pid._clip), in place: np.clip(v, -lim, lim) for
+    lim >= 0 (every limit of [pid] is), NaN kept."""
+    return np.clip(v, -lim, lim, out=v)
 
 
 class BatchPID(BatchCascade):
@@ -80,7 +78,10 @@ class BatchPID(BatchCascade):
             acc[2] += p.gravity
             roll_d, pitch_d, limited = self._invert_thrust(acc)
             vi = _clip(self.vel_i + self.vel_ig * ev * dt, self.vel_i_max)
-            np.copyto(self.vel_i, vi, where=~limited)
+            if limited.any():
+                np.copyto(self.vel_i, vi, where=~limited)
+            else:
+                np.copyto(self.vel_i, vi)
             # Attitude P -> rate setpoint, rate PID -> angular acceleration -> tau_a = J alpha.
             err = np.empty((3, p.n))
             np.subtract(roll_d, x[6], out=err[0])

@@ -55,6 +55,7 @@ class BatchPlant:
         r4 = lambda a: np.ascontiguousarray(np.broadcast_to(a, (4, n)))  # noqa: E731
         self._kmj4, self._cvj4, self._ijr4 = r4(p.k_kmj), r4(p.k_cvj), r4(p.inv_jr)
         self._tau_b4, self._tau_h4 = r4(p.tau_b), r4(p.tau_h)
+        self._ordered = bool(np.all(self._tau_b4 <= self._tau_h4))
         self._r = np.empty((3, n))
         self._rr = np.empty((3, n))
         self._dir = np.empty((3, n))
@@ -68,6 +69,7 @@ class BatchPlant:
         self._total = np.empty(n)
         self._bad = np.empty(n, dtype=bool)
         self._tmp = np.empty(n, dtype=bool)
+        self._neg4 = np.empty((4, n), dtype=bool)
 
     def set_disturbance(
         self,
@@ -188,6 +190,8 @@ class BatchPlant:
             np.copyto(ta, tau_cmd, where=live)
             np.copyto(ta, self._tau_b4, where=(tau_cmd < self._tau_b4) & live)
             np.copyto(ta, self._tau_h4, where=(tau_cmd > self._tau_h4) & live)
+        elif self._ordered:  # tau_b <= tau_h everywhere: the same as min(max(tau, lo), hi), NaN kept
+            np.clip(tau_cmd, self._tau_b4, self._tau_h4, out=ta)
         else:
             np.copyto(ta, tau_cmd)
             np.copyto(ta, self._tau_b4, where=tau_cmd < self._tau_b4)
@@ -224,17 +228,21 @@ class BatchPlant:
         np.logical_and(bad, self._tmp, out=bad)
         np.logical_not(bad, out=bad)
         np.logical_and(bad, np.logical_not(self.lost, out=self._tmp), out=self._tmp)  # newly lost
-        np.copyto(self.lost_at, self.t, where=self._tmp)
-        np.logical_or(self.lost, bad, out=self.lost)
-        self._any_lost = self._any_lost or bool(bad.any())
+        if bad.any():  # (a masked copy costs as much as a sin per element: only when some vehicle is hit)
+            np.copyto(self.lost_at, self.t, where=self._tmp)
+            np.logical_or(self.lost, bad, out=self.lost)
+            self._any_lost = True
         self.t += dt
         # Rotors are driven one way only (ESC), so a speed never reverses through zero.
         w = n[12:16]
-        np.copyto(w, 0.0, where=w < 0.0)
+        neg = np.less(w, 0.0, out=self._neg4)
+        if neg.any():
+            np.copyto(w, 0.0, where=neg)
         # Ground contact at z = 0: the ground pushes back, holds the vehicle level and still.
         contact = np.logical_and(p.ground, n[2] <= 0.0, out=bad)
-        np.copyto(n[2:8], 0.0, where=contact)
-        np.copyto(n[9:12], 0.0, where=contact)
+        if contact.any():
+            np.copyto(n[2:8], 0.0, where=contact)
+            np.copyto(n[9:12], 0.0, where=contact)
         if self._any_lost:
             np.copyto(n, x, where=self.lost)
         self.x, self._n = n, x
