@@ -61,7 +61,7 @@ def _params(args: argparse.Namespace) -> int:
     from vfc import config
 
     if args.markdown:
-        sys.stdout.write(config.markdown_table())
+        sys.stdout.write(config.parameters_doc())
     else:
         for p in config.PARAMS:
             print(f"{p.name:16s} {p.section}.{p.key} = {p.default!r} ({p.allowed()})")

@@ -533,6 +533,17 @@ def with_value(cfg: Config, name: str, value: Any) -> Config:
     return dataclasses.replace(cfg, **{spec.section: section})
 
 
+def parameters_doc() -> str:
+    """docs/parameters.md: a short header and the table (`vfc params --markdown > docs/parameters.md`)."""
+    return (
+        "# Parameters\n\n"
+        "Generated from the parameter table (`vfc/config.py`) by "
+        "`vfc params --markdown > docs/parameters.md`; a test checks it is current. Names are the MAVLink\n"
+        "parameter names (at most 16 characters); config keys are `table.key` in the TOML files.\n\n"
+        + markdown_table()
+    )
+
+
 def markdown_table() -> str:
     """The parameter table as Markdown, for docs/parameters.md."""
     lines = [
