@@ -85,8 +85,11 @@ def _nan_denied(*idx: int) -> Callable:
     return wrap
 
 
-@_nan_denied(1, 2)
+@_nan_denied(1)
 def _arm(ap: Any, ch: Any, cmd: Cmd) -> Reply:
+    # param2 NaN is "not given" (MAVSDK 4 sends NaN in every unused param): a plain arm/disarm.
+    if math.isinf(cmd.p[1]):
+        return Reply(Result.DENIED, f"Command {cmd.command}: param 2 must be a number")
     v = ap.vehicle
     if cmd.p[0] >= 0.5:
         return v.arm(force=cmd.p[1] == FORCE_ARM)
