@@ -21,7 +21,9 @@ from vfc.plant.dynamics import Plant, PlantParams
 from vfc.plant.state import Disturbance, State
 
 NAV_DIVIDER = 4  # the navigator (modes, failsafes, setpoint shaping) runs every 4th base tick
-OFFBOARD_WARMUP_S = 0.5  # setpoints must stream this long before OFFBOARD is accepted
+# As PX4 (offboardCheck.cpp): one setpoint younger than COM_OF_LOSS_T makes OFFBOARD available; MAVSDK's
+# Offboard.start() sends one setpoint and DO_SET_MODE at once, so a warm-up here refuses it.
+OFFBOARD_WARMUP_S = 0.0
 GROUND_Z_M = 0.2  # a setpoint at or below this height asks to stay on (or go to) the ground
 IDLE_SHARE = 0.3  # armed on the ground, the rotors idle at this share of the hover speed
 LAND_DETECT_S = 0.3  # on the ground and still this long: landed
@@ -455,7 +457,7 @@ class Vehicle:
     def set_mode(self, mode: Mode) -> Reply:
         if mode is Mode.OFFBOARD:
             if not self.offboard_ready():
-                return _deny("Offboard denied: stream setpoints first (0.5 s)")
+                return _deny("Offboard denied: stream setpoints first")
         elif mode is Mode.MISSION:
             if not self.mission:
                 return _deny("Mission denied: no mission uploaded")
