@@ -293,25 +293,27 @@ class FlightConfig:
 class PIDConfig:
     """Baseline cascaded PID of the kind PX4 flies (CTL_CONTROLLER = pid): position P -> velocity PID
     -> thrust inversion -> attitude P -> rate PID -> J alpha, then the same allocation and rotor loop.
-    Gains in SI (accelerations), not PX4's normalised thrust; defaults tuned on configs/consistent.toml."""
+    Gains in SI (accelerations), not PX4's normalised thrust. Defaults tuned on the nominal scenario of
+    configs/consistent.toml in PX4's order (rate, attitude, velocity, position; the four P gains first
+    placed together) by `python benchmarks/tune_pid.py`; they meet Table 3 there (docs/robustness.md)."""
 
-    pos_p_xy: float = _p(1.5, 0.0, 100.0, "1/s", "position P, x and y (PX4 MPC_XY_P)")
+    pos_p_xy: float = _p(2.8, 0.0, 100.0, "1/s", "position P, x and y (PX4 MPC_XY_P)")
     pos_p_z: float = _p(2.0, 0.0, 100.0, "1/s", "position P, z (PX4 MPC_Z_P)")
     vel_max_xy: float = _p(3.0, 0.1, 50.0, "m/s", "horizontal velocity setpoint limit (MPC_XY_VEL_MAX)")
     vel_max_z: float = _p(2.0, 0.1, 50.0, "m/s", "vertical velocity setpoint limit (MPC_Z_VEL_MAX_UP)")
-    vel_p_xy: float = _p(4.0, 0.0, 1e3, "1/s", "velocity P, x and y (MPC_XY_VEL_P_ACC)")
-    vel_i_xy: float = _p(1.0, 0.0, 1e3, "1/s^2", "velocity I, x and y (MPC_XY_VEL_I_ACC)")
-    vel_d_xy: float = _p(0.1, 0.0, 1e3, "", "velocity D on the measured acceleration (MPC_XY_VEL_D_ACC)")
+    vel_p_xy: float = _p(18.0, 0.0, 1e3, "1/s", "velocity P, x and y (MPC_XY_VEL_P_ACC)")
+    vel_i_xy: float = _p(0.25, 0.0, 1e3, "1/s^2", "velocity I, x and y (MPC_XY_VEL_I_ACC)")
+    vel_d_xy: float = _p(0.4, 0.0, 1e3, "", "velocity D on the measured acceleration (MPC_XY_VEL_D_ACC)")
     vel_p_z: float = _p(6.0, 0.0, 1e3, "1/s", "velocity P, z (MPC_Z_VEL_P_ACC)")
-    vel_i_z: float = _p(2.0, 0.0, 1e3, "1/s^2", "velocity I, z (MPC_Z_VEL_I_ACC)")
+    vel_i_z: float = _p(1.0, 0.0, 1e3, "1/s^2", "velocity I, z (MPC_Z_VEL_I_ACC)")
     vel_d_z: float = _p(0.0, 0.0, 1e3, "", "velocity D, z (MPC_Z_VEL_D_ACC)")
     vel_i_max: float = _p(5.0, 0.0, 100.0, "m/s^2", "limit of each velocity integrator")
-    att_p_rp: float = _p(12.0, 0.0, 1e3, "1/s", "attitude P, roll and pitch (MC_ROLL_P, MC_PITCH_P)")
+    att_p_rp: float = _p(30.0, 0.0, 1e3, "1/s", "attitude P, roll and pitch (MC_ROLL_P, MC_PITCH_P)")
     att_p_yaw: float = _p(4.0, 0.0, 1e3, "1/s", "attitude P, yaw (MC_YAW_P)")
     rate_max: float = _p(4.0, 0.1, 100.0, "rad/s", "body rate setpoint limit (MC_ROLLRATE_MAX)")
-    rate_p_rp: float = _p(40.0, 0.0, 1e4, "1/s", "rate P, roll and pitch, as angular acceleration")
-    rate_i_rp: float = _p(20.0, 0.0, 1e4, "1/s^2", "rate I, roll and pitch")
-    rate_d_rp: float = _p(0.5, 0.0, 1e3, "", "rate D on the measured angular acceleration, roll and pitch")
+    rate_p_rp: float = _p(100.0, 0.0, 1e4, "1/s", "rate P, roll and pitch, as angular acceleration")
+    rate_i_rp: float = _p(50.0, 0.0, 1e4, "1/s^2", "rate I, roll and pitch")
+    rate_d_rp: float = _p(0.05, 0.0, 1e3, "", "rate D on the measured angular acceleration, roll and pitch")
     rate_p_yaw: float = _p(15.0, 0.0, 1e4, "1/s", "rate P, yaw")
     rate_i_yaw: float = _p(5.0, 0.0, 1e4, "1/s^2", "rate I, yaw")
     rate_i_max: float = _p(50.0, 0.0, 1e5, "rad/s^2", "limit of each rate integrator")
