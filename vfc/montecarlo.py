@@ -411,6 +411,14 @@ def study(
         for j, name in enumerate(cases):
             part = {k: v[j * n : (j + 1) * n] for k, v in res.items()}
             table[(ctl, name)] = summarize(part, {})
+    # The nominal vehicle, both controllers: the per-axis numbers behind the pass rates.
+    from vfc.batch import simulate_batch
+    from vfc.batch.metrics import vehicle_dict
+
+    nominal = {
+        ctl: vehicle_dict(simulate_batch([config.with_value(base, "CTL_CONTROLLER", ctl)]).metrics, 0)
+        for ctl in ("nftsm", "pid")
+    }
     wall = time.perf_counter() - t0
     rows = [f"{k}:{a}" for k in ("settling_time_s", "overshoot_pct", "recovery_time_s") for a in "xyz"]
     rows.append("torque_bounded")
@@ -429,10 +437,82 @@ def study(
     lines += [
         "",
         "`J_SCALE` multiplies J_x, J_y, J_z by one draw; `PULSE_SCALE` multiplies every pulse component.",
-        "The PID baseline flies the `[pid]` defaults of vfc/config.py (PX4's structure, SI gains, tuned by",
-        "hand on the nominal vehicle; nominally it settles x and y in about 2.1-2.3 s, just over Table 3).",
         "Cells: fraction of vehicles meeting each Table 3 row (settling < 2 s, overshoot < 5 %, recovery",
         "< 0.5 s per axis; applied torque within [tau_b, tau_h]); *all rows* also requires no loss.",
+        "",
+        "## The two controllers",
+        "",
+        "- **NFTSM (paper)**: the paper's three-loop NFTSM / DOB-SMC cascade with the gains of",
+        "  `configs/consistent.toml` (the paper's Table 2 with the few changes argued in",
+        "  docs/paper-reproduction.md, made by hand).",
+        "- **PID baseline** (`CTL_CONTROLLER = pid`, vfc/control/pid.py): PX4's cascade (position P",
+        "  -> velocity PID with D on the measured acceleration -> attitude P -> body-rate PID -> J alpha),",
+        "  in SI units instead of PX4's normalised thrust, feeding the *same* thrust inversion (tilt and",
+        "  |u1| limits), allocation and DOB-SMC rotor-speed loop as the NFTSM cascade; integrators stop",
+        "  while the inversion limits. Its `[pid]` defaults (vfc/config.py) were tuned in PX4's order on",
+        "  the nominal scenario only, by `python benchmarks/tune_pid.py`: the four P gains placed together",
+        "  first (rate, attitude, velocity, position: 320 combinations), then the rate PID, attitude P,",
+        "  velocity PID, position P and the z loop one at a time from the inside out, twice, each sweep",
+        "  flown as one batch and scored by the worst Table 3 margin (settling / 2 s, overshoot / 5 %,",
+        "  recovery / 0.5 s over x, y, z). No Monte Carlo draw was looked at. Yaw (not a Table 3 row)",
+        "  keeps its hand-set gains.",
+        "",
+        "| [pid] | value | | [pid] | value |",
+        "|---|---|---|---|---|",
+    ]
+    pid_keys = [
+        ("rate_p_rp", "rate_i_rp"),
+        ("rate_d_rp", "att_p_rp"),
+        ("vel_p_xy", "vel_i_xy"),
+        ("vel_d_xy", "pos_p_xy"),
+        ("vel_p_z", "vel_i_z"),
+        ("vel_d_z", "pos_p_z"),
+        ("att_p_yaw", "rate_p_yaw"),
+        ("rate_i_yaw", "rate_max"),
+        ("vel_max_xy", "vel_max_z"),
+        ("vel_i_max", "rate_i_max"),
+    ]
+    for k1, k2 in pid_keys:
+        lines.append(f"| {k1} | {getattr(base.pid, k1):g} | | {k2} | {getattr(base.pid, k2):g} |")
+    lines += [
+        "",
+        "Both controllers know the vehicle they fly: a draw changes the plant *and* the model each",
+        "controller is built from (mass in the thrust inversion, J in the attitude laws, tau_h in the",
+        "allocation's speed limit), so these tables measure how each law copes with a different vehicle it",
+        "is told about, not with a model error. The pulse is an unmodelled force for both. No sensor noise,",
+        "delay or estimator: high gains cost nothing here that they would cost on a real vehicle.",
+        "Each tuning was made on the nominal vehicle only, so the draws probe margins neither was tuned",
+        "for: the PID's sweep maximised its worst nominal margin (y overshoot, z settling), and a row with",
+        "slack at nominal (z recovery: the nominal pulse never leaves the band) got no gain for larger",
+        "pulses (measured once: vel_p_z 6 -> 15 and pos_p_z 2 -> 4 bring z's recovery from a 2.5x pulse",
+        "from 0.86 s to 0.30 s; x and y stay near 0.6 s, which their gains do not fix).",
+        "",
+        "## Nominal vehicle",
+        "",
+        "| metric | NFTSM (paper) | PID baseline |",
+        "|---|---|---|",
+    ]
+
+    def cell(v) -> str:
+        return "never" if v is None else f"{v:.3f}"
+
+    for a in "xyz":
+        for k, label in (
+            ("settling_time_s", "settling, s"),
+            ("overshoot_pct", "overshoot, %"),
+            ("recovery_time_s", "recovery, s"),
+        ):
+            lines.append(f"| {a} {label} | {cell(nominal['nftsm'][a][k])} | {cell(nominal['pid'][a][k])} |")
+    torque_rows = (("peak_commanded_nm", "peak commanded torque, N m"), ("saturated_time_s", "saturated, s"))
+    for k, label in torque_rows:
+        lines.append(
+            f"| {label} | {cell(nominal['nftsm']['torque'][k])} | {cell(nominal['pid']['torque'][k])} |"
+        )
+    verdict = {c: "met" if nominal[c]["pass"] else "not met" for c in nominal}
+    lines += [
+        f"| Table 3 | {verdict['nftsm']} | {verdict['pid']} |",
+        "",
+        "Recovery 0: the pulse never takes the axis out of its 2 % band.",
         "",
     ]
     for name in cases:
