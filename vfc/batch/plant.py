@@ -70,6 +70,12 @@ class BatchPlant:
         self._bad = np.empty(n, dtype=bool)
         self._tmp = np.empty(n, dtype=bool)
         self._neg4 = np.empty((4, n), dtype=bool)
+        self._vcache: dict = {}
+        q, d, e = self._q, self._dir, self._e2
+        self._qv = (q[0], q[1], q[2], q[3], q[3:1:-1], q[1::-1])
+        self._dv = (d[0], d[1], d[2], d[0:2])
+        self._ev = (e[0], e[1])
+        self._td01, self._td2 = self.torque_dist[0:2], self.torque_dist[2]
 
     def set_disturbance(
         self,
@@ -96,6 +102,25 @@ class BatchPlant:
             self._trig_valid = True
         return self._trig0
 
+    def _views(self, arr: np.ndarray, kind: str) -> tuple:
+        """The row views _f reads or writes of one of the plant's own buffers, made once: a slice costs
+        as much as a small ufunc call (the buffers live as long as the plant, so their ids are stable)."""
+        key = (id(arr), kind)
+        v = self._vcache.get(key)
+        if v is None:
+            a = arr
+            if kind == "x":  # stage state
+                v = (a[3:6], a[6:9], a[9], a[10], a[11], a[10:12], a[10:8:-1], a[12:16])
+                v += (a[12], a[13], a[14], a[15])
+            elif kind == "out":  # derivative
+                v = (a[0:3], a[3:6], a[5], a[6], a[7], a[8], a[9:11], a[11], a[12:16])
+            else:  # trig: sin (phi, theta, psi), cos (phi, theta, psi)
+                v = (a[0:3], a[3:6], a[0], a[1], a[3], a[4], a[5::-3], a[2::3], a[0::3], a[3::-3])
+            self._vcache[key] = (arr, v)  # arr kept: its id stays its own
+        else:
+            v = v[1]
+        return v
+
     def _f(self, x: np.ndarray, out: np.ndarray, trig: np.ndarray | None = None) -> None:
         """out = x' for stage state x (16, N): make_kernel's derivative, column by column (paper's model).
 
@@ -105,80 +130,78 @@ class BatchPlant:
         p = self.p
         mul, add, sub = _mul, _add, _sub
         t1 = self._t1
-        np.copyto(out[0:3], x[3:6])
+        vel, ang, pr, qr, rr_, qrr, qp, w, w0, w1, w2, w3 = self._views(x, "x")
+        o03, acc, acc2, o6, o7, o8, o910, o11, orot = self._views(out, "out")
+        np.copyto(o03, vel)
         if trig is None:
             trig = self._trig
-            np.sin(x[6:9], out=trig[0:3])
-            np.cos(x[6:9], out=trig[3:6])
-        # rows of trig: 0 sin phi, 1 sin theta, 2 sin psi, 3 cos phi, 4 cos theta, 5 cos psi
-        sph, sth = trig[0], trig[1]
-        cph, cth = trig[3], trig[4]
-        w = x[12:16]
+            s03, c03 = self._views(trig, "trig")[:2]
+            np.sin(ang, out=s03)
+            np.cos(ang, out=c03)
+        _s, _c, sph, sth, cph, cth, cs_psi, sc_psi, sc_ph, cs_ph = self._views(trig, "trig")
         q = mul(w, w, out=self._q)
+        q0, q1, q2, q3, q32, q10 = self._qv
         # Thrust from the mixing matrix (paper, [T; tau_a] = M w^2): T/m = b/m sum w_i^2.
         tm = np.add.reduce(q, axis=0, out=self._tm)  # ((q1 + q2) + q3) + q4
         mul(p.bm, tm, out=tm)
         # Translational dynamics V' = -g e_z - C_d/m |V| V + T/m R e_z + D1, drag on air-relative V.
-        r = sub(x[3:6], self.wind, out=self._r)
+        r = sub(vel, self.wind, out=self._r)
         rr = mul(r, r, out=self._rr)
         kd = np.add.reduce(rr, axis=0, out=self._kd)
         np.sqrt(kd, out=kd)
         mul(p.cdm, kd, out=kd)
         csc = mul(cph, sth, out=self._csc)
         d = self._dir
-        mul(csc, trig[5::-3], out=d[0:2])  # c_ph s_th (c_psi, s_psi)
-        e01 = mul(sph, trig[2::3], out=self._e2)  # s_ph (s_psi, c_psi)
-        add(d[0], e01[0], out=d[0])
-        sub(d[1], e01[1], out=d[1])
-        mul(cph, cth, out=d[2])
-        acc = out[3:6]
+        d0, d1, d2, d01 = self._dv
+        e01 = self._e2
+        e0, e1 = self._ev
+        mul(csc, cs_psi, out=d01)  # c_ph s_th (c_psi, s_psi)
+        mul(sph, sc_psi, out=e01)  # s_ph (s_psi, c_psi)
+        add(d0, e0, out=d0)
+        sub(d1, e1, out=d1)
+        mul(cph, cth, out=d2)
         mul(tm, d, out=acc)
-        sub(acc[2], p.gravity, out=acc[2])
+        sub(acc2, p.gravity, out=acc2)
         mul(kd, r, out=rr)
         sub(acc, rr, out=acc)
         add(acc, self.acc_dist, out=acc)
         # Exact ZYX Euler kinematics Phi' = W(Phi) Omega (PAPER-NOTES 6).
-        pr, qr, rr_ = x[9], x[10], x[11]
-        qrr = x[10:12]
-        e01 = mul(qrr, trig[0::3], out=e01)  # (q s_ph, r c_ph)
-        a = add(e01[0], e01[1], out=self._a)
+        mul(qrr, sc_ph, out=e01)  # (q s_ph, r c_ph)
+        a = add(e0, e1, out=self._a)
         icth = _div(1.0, cth, out=self._icth)
         mul(a, sth, out=t1)
         mul(t1, icth, out=t1)
-        add(pr, t1, out=out[6])
-        e01 = mul(qrr, trig[3::-3], out=e01)  # (q c_ph, r s_ph)
-        sub(e01[0], e01[1], out=out[7])
-        mul(a, icth, out=out[8])
+        add(pr, t1, out=o6)
+        mul(qrr, cs_ph, out=e01)  # (q c_ph, r s_ph)
+        sub(e0, e1, out=o7)
+        mul(a, icth, out=o8)
         # Rotational dynamics J Omega' = -Omega x J Omega + sum((-1)^i w_i j_r) Omega x e3 + tau_a,
         # every term divided by J; tau_a from the mixer: l b (w4^2 - w2^2), l b (w3^2 - w1^2), k_m (...).
-        wg = add(w[1], w[3], out=self._wg)
-        sub(wg, w[0], out=wg)
-        sub(wg, w[2], out=wg)
-        o = out[9:11]  # roll and pitch rows together
-        mul(self._kj2, rr_, out=o)  # (k_jyz r, k_jzx r)
+        wg = add(w1, w3, out=self._wg)
+        sub(wg, w0, out=wg)
+        sub(wg, w2, out=wg)
+        mul(self._kj2, rr_, out=o910)  # (k_jyz r, k_jzx r): roll and pitch rows together
         g2 = mul(self._kg2, wg, out=self._g2)  # (k_gx wg, -k_gy wg)
-        add(o, g2, out=o)
-        mul(o, x[10:8:-1], out=o)  # (.. q, .. p)
-        sub(q[3:1:-1], q[1::-1], out=g2)  # (q4 - q2, q3 - q1)
+        add(o910, g2, out=o910)
+        mul(o910, qp, out=o910)  # (.. q, .. p)
+        sub(q32, q10, out=g2)  # (q4 - q2, q3 - q1)
         mul(self._kl2, g2, out=g2)
-        add(o, g2, out=o)
-        add(o, self.torque_dist[0:2], out=o)
-        o = out[11]
-        mul(p.k_jxy, pr, out=o)
-        mul(o, qr, out=o)
-        add(q[1], q[3], out=t1)
-        sub(t1, q[0], out=t1)
-        sub(t1, q[2], out=t1)
+        add(o910, g2, out=o910)
+        add(o910, self._td01, out=o910)
+        mul(p.k_jxy, pr, out=o11)
+        mul(o11, qr, out=o11)
+        add(q1, q3, out=t1)
+        sub(t1, q0, out=t1)
+        sub(t1, q2, out=t1)
         mul(p.k_kz, t1, out=t1)
-        add(o, t1, out=o)
-        add(o, self.torque_dist[2], out=o)
+        add(o11, t1, out=o11)
+        add(o11, self._td2, out=o11)
         # Rotor dynamics j_r w_i' = sat(tau_i) - k_m w_i^2 - c_v w_i + d_i, divided by j_r:
         # w_i' = u_i - w_i (k_m/j_r w_i + c_v/j_r), u_i = (sat(tau_i) + d_i) / j_r held over the step.
-        o = out[12:16]
-        mul(self._kmj4, w, out=o)
-        add(o, self._cvj4, out=o)
-        mul(w, o, out=o)
-        sub(self._u, o, out=o)
+        mul(self._kmj4, w, out=orot)
+        add(orot, self._cvj4, out=orot)
+        mul(w, orot, out=orot)
+        sub(self._u, orot, out=orot)
 
     def step(self, tau_cmd: np.ndarray, dt: float) -> None:
         """Advance dt seconds with the commanded motor torques (4, N) held, saturated by sat(.)."""
