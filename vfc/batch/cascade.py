@@ -172,6 +172,9 @@ class BatchCascade:
         self._s3 = [np.empty((3, n)) for _ in range(4)]
         self._s4 = [np.empty((4, n)) for _ in range(8)]
         self._s1 = [np.empty(n) for _ in range(12)]
+        self._ex1 = [np.empty(n) for _ in range(9)]  # exact-kinematics scratch of _attitude
+        self._ex2 = [np.empty((2, n)) for _ in range(4)]
+        self._trig_own = np.empty((6, n))
         self._b1 = [np.empty(n, dtype=bool) for _ in range(3)]
         self._b4 = [np.empty((4, n), dtype=bool) for _ in range(3)]
         self.reset(x)
@@ -288,19 +291,27 @@ class BatchCascade:
         wrap_pi(e[2], out=e[2])
         exact = self._any_exact
         if exact:
-            ph, th = euler[0], euler[1]
-            pr, qr, rr = rate[0], rate[1], rate[2]
-            if trig is None:
-                sph, cph, sth, cth = np.sin(ph), np.cos(ph), np.sin(th), np.cos(th)
-            else:  # the plant's sin / cos of this state (BatchPlant.trig): the same values
-                sph, sth, cph, cth = trig[0], trig[1], trig[3], trig[4]
-            icth = 1.0 / cth
-            tth = sth * icth
-            a = qr * sph + rr * cph
+            # Stacked (2, N) products: [q, r] * [s_ph, c_ph] and the like; every value is the float
+            # code's product, every sum keeps its order (x + y == y + x, a + (-b) == a - b exactly).
+            if trig is None:  # else the plant's sin / cos of this state (BatchPlant.trig): the same
+                trig = self._trig_own
+                np.sin(euler, out=trig[0:3])
+                np.cos(euler, out=trig[3:6])
+            sth, cth = trig[1], trig[4]
+            sc_ph, cs_ph = trig[0::3], trig[3::-3]  # (s_ph, c_ph), (c_ph, s_ph)
+            pr, qrr = rate[0], rate[1:3]
+            icth, tth, a, t1, sec2, m, b0, b1, b2 = self._ex1
+            e2, pq, qq, f2 = self._ex2
+            _div(1.0, cth, out=icth)
+            _mul(sth, icth, out=tth)
+            _mul(qrr, sc_ph, out=e2)  # (q s_ph, r c_ph)
+            _add(e2[0], e2[1], out=a)
             dphi = self._s3[3]
-            dphi[0] = pr + a * tth
-            dphi[1] = qr * cph - rr * sph
-            dphi[2] = a * icth
+            _mul(a, tth, out=t1)
+            _add(pr, t1, out=dphi[0])
+            _mul(qrr, cs_ph, out=e2)  # (q c_ph, r s_ph)
+            _sub(e2[0], e2[1], out=dphi[1])
+            _mul(a, icth, out=dphi[2])
             if not self._all_exact:
                 np.copyto(dphi, rate, where=~p.exact)
             _sub(dphi, dref, out=de)
@@ -311,18 +322,39 @@ class BatchCascade:
         _add(reach, v, out=v)
         if exact:
             dph, dth = dphi[0], dphi[1]
-            sec2 = icth * icth
-            # b = v - W' Omega, differentiating W(Phi) along Phi'.
-            b0 = v[0] - (
-                qr * (cph * tth * dph + sph * sec2 * dth) + rr * (-sph * tth * dph + cph * sec2 * dth)
-            )
-            b1 = v[1] + a * dph
-            b2 = v[2] - (qr * (cph * dph + sph * tth * dth) + rr * (-sph * dph + cph * tth * dth)) * icth
+            _mul(icth, icth, out=sec2)
+            # b = v - W' Omega, differentiating W(Phi) along Phi':
+            # b0 = v0 - (q (c_ph t_th dph + s_ph sec2 dth) + r (-s_ph t_th dph + c_ph sec2 dth))
+            # b1 = v1 + a dph
+            # b2 = v2 - (q (c_ph dph + s_ph t_th dth) + r (-s_ph dph + c_ph t_th dth)) / c_th
+            _mul(cs_ph, tth, out=pq)  # (c_ph t_th, s_ph t_th)
+            _mul(sc_ph, sec2, out=qq)  # (s_ph sec2, c_ph sec2)
+            _mul(pq, dph, out=e2)
+            _mul(qq, dth, out=f2)
+            _add(e2[0], f2[0], out=f2[0])
+            _sub(f2[1], e2[1], out=f2[1])
+            _mul(qrr, f2, out=f2)
+            _add(f2[0], f2[1], out=m)
+            _sub(v[0], m, out=b0)
+            _mul(a, dph, out=t1)
+            _add(v[1], t1, out=b1)
+            _mul(cs_ph, dph, out=e2)  # (c_ph dph, s_ph dph)
+            _mul(pq, dth, out=f2)  # (c_ph t_th dth, s_ph t_th dth)
+            _add(e2[0], f2[1], out=qq[0])
+            _sub(f2[0], e2[1], out=qq[1])
+            _mul(qrr, qq, out=qq)
+            _add(qq[0], qq[1], out=m)
+            _mul(m, icth, out=m)
+            _sub(v[2], m, out=b2)
             # Omega'_des = W^-1 b, W^-1 = [[1, 0, -s_th], [0, c_ph, s_ph c_th], [0, -s_ph, c_ph c_th]].
             dw = self._s3[1]  # de is no longer needed
-            dw[0] = b0 - sth * b2
-            dw[1] = cph * b1 + sph * cth * b2
-            dw[2] = -sph * b1 + cph * cth * b2
+            _mul(sth, b2, out=t1)
+            _sub(b0, t1, out=dw[0])
+            _mul(cs_ph, b1, out=e2)  # (c_ph b1, s_ph b1)
+            _mul(sc_ph, cth, out=f2)  # (s_ph c_th, c_ph c_th)
+            _mul(f2, b2, out=f2)
+            _add(e2[0], f2[0], out=dw[1])
+            _sub(f2[1], e2[1], out=dw[2])
             if not self._all_exact:
                 np.copyto(dw, v, where=~p.exact)
         else:
