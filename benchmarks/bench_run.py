@@ -8,6 +8,8 @@ How it measures (one run, figures printed with their targets):
   start-up, as a share of one core (target <= 15 %);
 - worst tick lateness and late ticks (started more than one tick late): from vfc run's exit statistics;
 - real-time factor at --speed max with the same telemetry: from vfc run's exit statistics (target >= 20).
+Every figure is taken flying `--scenario` (all three loops every tick); CPU and lateness are also
+printed for a disarmed vehicle idling on the ground, for comparison.
 
 Usage: python benchmarks/bench_run.py [--config configs/consistent.toml] [--seconds 20]
 """
@@ -69,7 +71,7 @@ def _cpu_s(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def run(config: str, speed: str, seconds: float, sample: bool) -> dict:
+def run(config: str, speed: str, seconds: float, sample: bool, flying: bool = True) -> dict:
     gcs, api = Drain(), Drain()
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join(filter(None, (str(ROOT), env.get("PYTHONPATH"))))
@@ -90,6 +92,7 @@ def run(config: str, speed: str, seconds: float, sample: bool) -> dict:
         f"udpout:127.0.0.1:{api.port}",
         "--log",
         "warning",
+        *(["--scenario"] if flying else []),
     ]
     t0 = time.perf_counter()
     proc = subprocess.Popen(
@@ -136,8 +139,11 @@ def main() -> int:
     args = ap.parse_args()
     rt = run(args.config, "1", args.seconds, sample=True)
     fast = run(args.config, "max", args.seconds, sample=False)
+    idle = run(args.config, "1", args.seconds, sample=True, flying=False)
     hb = rt["first_heartbeat_s"]
     print(f"vfc run benchmark ({args.config}, 1 kHz base tick, default telemetry on GCS + API links)")
+    print("  flying the config's scenario (--scenario: armed, OFFBOARD on its setpoint, pulse at 5 s),")
+    print("  so all three control loops run every tick:")
     print(f"  start to first HEARTBEAT:   {hb:.3f} s   (target < 1.5 s; ratio {hb / 1.5:.2f})")
     print(
         f"  CPU at --speed 1:           {rt['cpu_share'] * 100:.1f} % of one core"
@@ -152,6 +158,10 @@ def main() -> int:
     print(
         f"  real-time factor, max:      {fast['rtf']:.1f}   (target >= 20; ratio {fast['rtf'] / 20:.2f}); "
         f"{fast['datagrams']} datagrams sent in {fast['wall_s']:.2f} s"
+    )
+    print(
+        f"  idle on the ground (disarmed, no control loops): CPU {idle['cpu_share'] * 100:.1f} % of one core,"
+        f" {idle['late']} late ticks of {idle['ticks']}, worst {idle['worst_ms']:.2f} ms"
     )
     return 0
 
