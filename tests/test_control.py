@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
+from paper_math import euler_W, paper_R
 
 from vfc import config
 from vfc.control.allocation import Allocation, allocate
@@ -25,30 +26,6 @@ from vfc.plant.mixer import mix
 from vfc.plant.state import Disturbance, State
 
 E3 = np.array([0.0, 0.0, 1.0])
-
-
-def paper_R(phi: float, theta: float, psi: float) -> np.ndarray:
-    s, c = math.sin, math.cos
-    return np.array(
-        [
-            [c(theta) * c(psi), s(phi) * s(theta) * c(psi) - c(phi) * s(psi),
-             c(phi) * s(theta) * c(psi) + s(phi) * s(psi)],
-            [c(theta) * s(psi), s(phi) * s(theta) * s(psi) + c(phi) * c(psi),
-             c(phi) * s(theta) * s(psi) - s(phi) * c(psi)],
-            [-s(theta), s(phi) * c(theta), c(phi) * c(theta)],
-        ]
-    )  # fmt: skip
-
-
-def euler_W(phi: float, theta: float) -> np.ndarray:
-    s, c, t = math.sin, math.cos, math.tan
-    return np.array(
-        [
-            [1.0, s(phi) * t(theta), c(phi) * t(theta)],
-            [0.0, c(phi), -s(phi)],
-            [0.0, s(phi) / c(theta), c(phi) / c(theta)],
-        ]
-    )
 
 
 # --- odd roots (PAPER-NOTES 2) ------------------------------------------------------------------
