@@ -139,7 +139,10 @@ def run(seconds: float, rate: float, peers: int, seed: int) -> dict:
                 worst_gap = max(worst_gap, time.monotonic() - cl.last_hb)
         wall = time.monotonic() - t0
         hb_during = cl.heartbeats - hb_before
-        cl.pump(time.monotonic() + 1.5)
+        end = time.monotonic() + 1.5  # read the final state, still streaming setpoints (else: Hold)
+        while time.monotonic() < end:
+            cl.setpoint()
+            cl.pump(time.monotonic() + 0.05)
         pos = cl.pos
         on_sp = pos is not None and all(math.isfinite(v) for v in pos) and math.dist(pos, TARGET) < 0.1
         alive = proc.poll() is None and time.monotonic() - cl.last_hb < 2.0

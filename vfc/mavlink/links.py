@@ -9,11 +9,13 @@ whoever talks. Other pymavlink connection strings (tcp:, tcpin:, serial devices)
 from __future__ import annotations
 
 import socket
+import time
 from typing import Any
 
 from vfc.errors import VfcError
 
-MAX_PEERS = 4  # a link replies to at most this many distinct talkers (the most recent)
+MAX_PEERS = 8  # a link replies to at most this many distinct talkers at once
+PEER_TIMEOUT_S = 5.0  # wall seconds without a valid frame after which a talker's slot is free again
 _READ_BURST = 64  # datagrams read per poll at most, so a flood cannot stall the loop
 
 
@@ -25,6 +27,7 @@ class UdpLink:
         self.mode = mode
         self._addr = (host, port)
         self.peers: list[tuple[str, int]] = []
+        self._last: dict[tuple[str, int], float] = {}  # peer -> monotonic time of its last valid frame
         self.sock: socket.socket | None = None
         self.errors = 0
         self.sources: list[tuple[str, int]] = []  # sender of each datagram of the last read()
@@ -68,15 +71,26 @@ class UdpLink:
         self._heard(self.sources[i])
 
     def _heard(self, addr: tuple[str, int]) -> None:
-        peers = self.peers
-        if peers and peers[0] == addr:
+        """First come, first served: a talker keeps its slot while it keeps talking (valid frames within
+        PEER_TIMEOUT_S), so a flood of new senders cannot push an active ground station out; a new
+        talker gets a free or stale slot, or none until one frees up."""
+        now = time.monotonic()
+        last = self._last
+        if addr in last:
+            last[addr] = now
             return
-        if self.mode == "udpout" and peers == [self._addr] and addr != self._addr:
+        peers = self.peers
+        if self.mode == "udpout" and peers == [self._addr] and not last:
             peers.clear()  # someone talks: reply to them instead of the configured address
-        if addr in peers:
-            peers.remove(addr)
-        peers.insert(0, addr)
-        del peers[MAX_PEERS:]
+        if len(peers) >= MAX_PEERS:
+            stale = [p for p in peers if now - last.get(p, now) > PEER_TIMEOUT_S]
+            for p in stale:
+                peers.remove(p)
+                del last[p]
+            if len(peers) >= MAX_PEERS:
+                return
+        peers.append(addr)
+        last[addr] = now
 
     def write(self, buf: bytes) -> None:
         s = self.sock
