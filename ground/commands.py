@@ -27,8 +27,9 @@ from ground.client import (
 )
 from ground.errors import FileFormatError, FlightError, GroundError
 
-# Streams raised for a recording (message id: LOCAL_POSITION_NED, ATTITUDE, ACTUATOR_OUTPUT_STATUS).
-RECORD_STREAMS = (32, 30, 375)
+# Streams raised for a recording: LOCAL_POSITION_NED, ATTITUDE, ACTUATOR_OUTPUT_STATUS and the vehicle's
+# own POSITION_TARGET_LOCAL_NED (what its position loop follows, preferred to what we sent).
+RECORD_STREAMS = (32, 30, 375, 85)
 
 
 class Progress:

@@ -216,6 +216,25 @@ def test_set_message_interval_changes_a_stream_rate(sim):
     assert sim.command(512, 9999).result == DENIED  # never ACCEPT a message that will not be sent
 
 
+def test_position_target_is_streamed_on_request_in_ned(sim):
+    """POSITION_TARGET_LOCAL_NED is off by default and, once asked for, reports the setpoint in NED."""
+    sim.run(1.0)
+    assert sim.take("POSITION_TARGET_LOCAL_NED") == []
+    _take_off(sim)
+    good = _stream(sim, 0.8, 0.5, -3.0, 0.3)
+    sim.run(0.6, good)
+    assert sim.command(176, 1, 6, 0).result == ACCEPTED
+    assert sim.command(511, 85, 100_000).result == ACCEPTED  # 10 Hz
+    sim.clear()
+    sim.run(1.0, good)
+    msgs = sim.take("POSITION_TARGET_LOCAL_NED")
+    assert 9 <= len(msgs) <= 11
+    m = msgs[-1]
+    assert m.coordinate_frame == 1
+    assert (m.x, m.y, m.z) == pytest.approx((0.8, 0.5, -3.0), abs=1e-5)
+    assert m.yaw == pytest.approx(0.3, abs=1e-5)
+
+
 def test_non_finite_or_absurd_setpoint_is_ignored_whole(sim):
     _take_off(sim)
     good = _stream(sim, 0.0, 0.0, -2.5)

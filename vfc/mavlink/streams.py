@@ -68,6 +68,7 @@ class Telemetry:
             31: self.attitude_quaternion,
             32: self.local_position_ned,
             33: self.global_position_int,
+            85: self.position_target_local_ned,  # on request (SET_MESSAGE_INTERVAL / REQUEST_MESSAGE)
             42: self.mission_current,
             74: self.vfr_hud,
             141: self.altitude,
@@ -178,6 +179,14 @@ class Telemetry:
     def local_position_ned(self) -> Any:
         x = self.v.plant.x
         return self.d.MAVLink_local_position_ned_message(self._ms(), x[1], x[0], -x[2], x[4], x[3], -x[5])
+
+    def position_target_local_ned(self) -> Any:
+        """The setpoint the position loop follows now (whatever its source), in LOCAL_NED."""
+        sp = self.v.sp
+        (x, y, z), (vx, vy, vz), (ax, ay, az) = sp.pos_enu_m, sp.vel_enu_mps, sp.acc_enu_mps2
+        return self.d.MAVLink_position_target_local_ned_message(
+            self._ms(), 1, 0x0800, y, x, -z, vy, vx, -vz, ay, ax, -az, yaw_enu_to_ned(sp.yaw_rad), 0.0
+        )
 
     def global_position_int(self) -> Any:
         x = self.v.plant.x
