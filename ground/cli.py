@@ -1,5 +1,5 @@
 """`ground`: ground-station commands. `ground metrics DIR` recomputes Table 3 from a telemetry.csv;
-`ground sweep --out docs/figures` runs the reproduction study (ground/study.py); fly, mission, disturb,
+`ground sweep --out docs/figures` runs the reproduction study (ground/study/); fly, mission, disturb,
 record, report and demo talk to a vehicle over MAVLink (ground/commands.py, docs/ground.md)."""
 
 from __future__ import annotations
