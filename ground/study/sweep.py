@@ -116,7 +116,7 @@ def sweep_markdown(rows: list[dict[str, Any]]) -> str:
         f"and z for 0.1 s at 5 s). `pass` = every Table 3 row; `fail: over xy; rec z` = the rows "
         f"missed and on which axes; LOST = at some time more than {LOST_M:g} m beyond the "
         f"start-to-setpoint span on an axis, or more than {LOST_END_M:g} m off at the end; DIVERGED = the "
-        f"plant's state blew up (vfc reports `lost_at_s`).\n"
+        f"plant's state blew up (`vfc sim` reports `diverged_at_s`).\n"
     )
     for preset in PRESETS:
         sel = {(r["tau_h"], r["scale"]): r for r in rows if r["preset"] == preset}
