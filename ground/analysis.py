@@ -15,7 +15,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from vfc.metrics import TABLE3, axis_metrics, flight_metrics
+from vfc.metrics import TABLE3, TABLE3_LABELS, axis_metrics, flight_metrics
 
 Cols = dict[str, list[Any]]
 
@@ -171,6 +171,8 @@ def write_plots(cols: Cols, meta: dict, out: Path) -> list[str]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from vfc.report import save_figure
+
     t0 = meta.get("t0", cols["t"][0] if cols["t"] else 0.0)
     t1 = meta.get("t1", math.inf)
     c = window(cols, t0, t1)
@@ -179,10 +181,7 @@ def write_plots(cols: Cols, meta: dict, out: Path) -> list[str]:
     files = []
 
     def save(fig: Any, name: str) -> None:
-        fig.tight_layout()
-        fig.savefig(out / name, dpi=110)
-        plt.close(fig)
-        files.append(name)
+        files.append(save_figure(fig, out, name, dpi=110))
 
     fig = plt.figure(figsize=(7, 6))
     ax = fig.add_subplot(projection="3d")
@@ -317,12 +316,7 @@ def report_markdown(result: dict, meta: dict, plots: list[str]) -> str:
             "| metric | x | y | z | yaw | paper claims |",
             "|---|---|---|---|---|---|",
         ]
-        names = {
-            "settling_time_s": ("Settling time (2 %)", "s", "< 2 s"),
-            "overshoot_pct": ("Overshoot", "%", "< 5 %"),
-            "recovery_time_s": ("Recovery after pulse", "s", "< 0.5 s"),
-        }
-        for key, (name, unit, claim) in names.items():
+        for key, (name, unit, claim) in TABLE3_LABELS.items():
             cells = []
             for a in ("x", "y", "z", "yaw"):
                 v = t3[a][key]

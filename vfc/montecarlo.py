@@ -287,6 +287,7 @@ def write_plots(out: Path, sampled: dict[str, np.ndarray], res: dict[str, np.nda
     import matplotlib.pyplot as plt
 
     from vfc.metrics import TABLE3
+    from vfc.report import save_figure
 
     files = []
     fig, axes = plt.subplots(3, 3, figsize=(11, 8.5))
@@ -300,21 +301,13 @@ def write_plots(out: Path, sampled: dict[str, np.ndarray], res: dict[str, np.nda
             ax.axvline(limit, color="tab:red", ls="--", label=f"Table 3: < {limit:g}")
             ax.set_title(f"{axis}: {key} ({np.isnan(v).sum()} undefined)", fontsize=9)
             ax.legend(fontsize=7)
-    fig.tight_layout()
-    p = out / "histograms.png"
-    fig.savefig(p, dpi=90)
-    plt.close(fig)
-    files.append(p.name)
+    files.append(save_figure(fig, out, "histograms.png"))
     fig, ax = plt.subplots(figsize=(5.5, 3.5))
     ax.hist(res["torque.peak_commanded_nm"], bins=40, color="tab:purple")
     ax.axvline(float(np.median(res["torque.tau_h"])), color="tab:red", ls="--", label="tau_h (median)")
     ax.set_xlabel("peak commanded motor torque, N m")
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    p = out / "torque_histogram.png"
-    fig.savefig(p, dpi=90)
-    plt.close(fig)
-    files.append(p.name)
+    files.append(save_figure(fig, out, "torque_histogram.png"))
     names = [k for k in sampled if np.ptp(sampled[k]) > 0]
     if pair is None and len(names) >= 2:
         pair = (names[0], names[1])
@@ -330,11 +323,7 @@ def write_plots(out: Path, sampled: dict[str, np.ndarray], res: dict[str, np.nda
         ax.set_ylabel(b)
         ax.set_title("Table 3, all rows: pass / fail")
         ax.legend(fontsize=8)
-        fig.tight_layout()
-        p = out / "passfail_map.png"
-        fig.savefig(p, dpi=90)
-        plt.close(fig)
-        files.append(p.name)
+        files.append(save_figure(fig, out, "passfail_map.png"))
     return files
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from vfc.metrics import TABLE3
+from vfc.metrics import TABLE3, TABLE3_LABELS
 from vfc.sim import SimResult
 
 
@@ -23,13 +23,8 @@ def report_markdown(metrics: dict, config_name: str, plots: list[str]) -> str:
         "| metric | axis | paper claims | measured | pass |",
         "|---|---|---|---|---|",
     ]
-    names = {
-        "settling_time_s": ("Settling time (2 %)", "< 2 s", "s"),
-        "overshoot_pct": ("Overshoot", "< 5 %", "%"),
-        "recovery_time_s": ("Recovery after pulse", "< 0.5 s", "s"),
-    }
     for key in TABLE3:
-        label, claim, unit = names[key]
+        label, unit, claim = TABLE3_LABELS[key]
         for axis in ("x", "y", "z"):
             ok = metrics["table3"][f"{key}:{axis}"]
             lines.append(
@@ -83,7 +78,7 @@ def write_plots(result: SimResult, metrics: dict, out: Path) -> list[str]:
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("t [s]")
     fig.suptitle("Position against setpoint (ENU)")
-    files.append(_save(fig, out, "position.png"))
+    files.append(save_figure(fig, out, "position.png"))
     fig, ax = plt.subplots(figsize=(8, 4))
     for a in ("roll", "pitch", "yaw"):
         ax.plot(t, c[a], label=a)
@@ -93,7 +88,7 @@ def write_plots(result: SimResult, metrics: dict, out: Path) -> list[str]:
     ax.legend()
     ax.grid(alpha=0.3)
     ax.set_title("Attitude (ZYX Euler, ENU/FLU)")
-    files.append(_save(fig, out, "attitude.png"))
+    files.append(save_figure(fig, out, "attitude.png"))
     fig, ax = plt.subplots(figsize=(8, 4))
     for i in range(1, 5):
         ax.plot(t, c[f"w{i}"], label=f"w{i}")
@@ -102,7 +97,7 @@ def write_plots(result: SimResult, metrics: dict, out: Path) -> list[str]:
     ax.legend()
     ax.grid(alpha=0.3)
     ax.set_title("Rotor speeds")
-    files.append(_save(fig, out, "rotors.png"))
+    files.append(save_figure(fig, out, "rotors.png"))
     tq = metrics["torque"]
     fig, axes = plt.subplots(2, 2, sharex=True, figsize=(9, 6))
     for i, ax in enumerate(axes.flat, start=1):
@@ -116,14 +111,15 @@ def write_plots(result: SimResult, metrics: dict, out: Path) -> list[str]:
         ax.grid(alpha=0.3)
     axes[0, 0].legend(loc="upper right", fontsize=8)
     fig.suptitle("Motor torque, commanded and applied [N m] (commanded clipped to the view)")
-    files.append(_save(fig, out, "torques.png"))
+    files.append(save_figure(fig, out, "torques.png"))
     return files
 
 
-def _save(fig, out: Path, name: str) -> str:
-    fig.tight_layout()
-    fig.savefig(out / name, dpi=90)
+def save_figure(fig, out: Path, name: str, dpi: int = 90) -> str:
+    """Lay out, write out/name as PNG, free the figure; returns name (for the report's image list)."""
     import matplotlib.pyplot as plt
 
+    fig.tight_layout()
+    fig.savefig(out / name, dpi=dpi)
     plt.close(fig)
     return name

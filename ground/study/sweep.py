@@ -166,6 +166,8 @@ def sweep_plot(rows: list[dict[str, Any]], path: Path) -> None:
     import matplotlib.pyplot as plt
     from matplotlib.colors import ListedColormap
 
+    from vfc.report import save_figure
+
     code = {"pass": 0, "fail": 1, "lost": 2, "diverged": 3}
     cmap = ListedColormap(["#4caf50", "#ffb74d", "#e57373", "#8e24aa"])
     scales = sorted({r["scale"] for r in rows})
@@ -200,9 +202,7 @@ def sweep_plot(rows: list[dict[str, Any]], path: Path) -> None:
         ax.set_xlabel("tau_h (N m)", fontsize=9)
     axes[0].set_ylabel("pulse (x 1.304 N)", fontsize=9)
     fig.suptitle("Table 3: P pass, s/o/r settling/overshoot/recovery failed, L lost, D diverged", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    save_figure(fig, path.parent, path.name)
 
 
 def flight_plots(out: Path) -> list[str]:
@@ -213,6 +213,7 @@ def flight_plots(out: Path) -> list[str]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from vfc.report import save_figure
     from vfc.sim import simulate
 
     cases = [
@@ -248,9 +249,7 @@ def flight_plots(out: Path) -> list[str]:
         ax.set_ylabel(f"{a} ({'rad' if a == 'yaw' else 'm'})")
     axes[0].legend(fontsize=7, ncol=2, loc="upper right")
     axes[-1].set_xlabel("t (s); pulse at 5 s; dashed: setpoint; axes clipped")
-    fig.tight_layout()
-    fig.savefig(out / "flights.png", dpi=90)
-    plt.close(fig)
+    save_figure(fig, out, "flights.png")
     fig, ax = plt.subplots(figsize=(7, 3.2))
     for label, color, c in data:
         ax.plot(c["t"], [abs(v) + 1e-6 for v in c["tau_cmd1"]], color=color, lw=0.8, label=label)
@@ -260,7 +259,5 @@ def flight_plots(out: Path) -> list[str]:
     ax.set_ylabel("|tau_cmd1| (N m)")
     ax.set_xlabel("t (s)")
     ax.legend(fontsize=7, ncol=2)
-    fig.tight_layout()
-    fig.savefig(out / "torques.png", dpi=90)
-    plt.close(fig)
+    save_figure(fig, out, "torques.png")
     return ["flights.png", "torques.png"]
