@@ -18,17 +18,25 @@ _add = np.add
 _sub = np.subtract
 _div = np.divide
 _where = np.where
-_PI = math.pi
+_nnz = np.count_nonzero  # a truth test of a mask at a third of ndarray.any()'s cost
+_PI = np.array(math.pi)  # constants as 0-d float64 arrays: the Python float's value, no conversion per call
 _TWO_PI = 2.0 * math.pi
+_TWO_PI_0D = np.array(_TWO_PI)
+_ZERO = np.array(0.0)
+_ONE = np.array(1.0)
+_NEG_ONE = np.array(-1.0)
+# numpy's clip ufunc itself (np.clip wraps it in three Python layers); the same loop.
+_clip = getattr(getattr(np, "_core", None), "umath", None)
+_clip = getattr(_clip, "clip", None) or (lambda a, lo, hi, out: np.clip(a, lo, hi, out=out))
 
 
 def wrap_pi(a: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     """Angle wrapped to [-pi, pi): (a + pi) mod 2 pi - pi, as filters.wrap_pi. When every a + pi is
     already in [0, 2 pi) the remainder is that value exactly (fmod), so it is skipped."""
     out = _add(a, _PI, out=out)
-    lo, hi = out.min(), out.max()
+    lo, hi = np.minimum.reduce(out, axis=None), np.maximum.reduce(out, axis=None)
     if not (lo >= 0.0 and hi < _TWO_PI):  # NaN goes to the remainder too
-        np.remainder(out, _TWO_PI, out=out)
+        np.remainder(out, _TWO_PI_0D, out=out)
     return _sub(out, _PI, out=out)
 
 
@@ -36,7 +44,7 @@ def sig(x: np.ndarray, p: np.ndarray, out: np.ndarray) -> np.ndarray:
     """sign(x) |x|^p, the real odd root (nftsm.sig, PAPER-NOTES 2): x^p if x >= 0 else -((-x)^p)."""
     np.abs(x, out=out)
     np.power(out, p, out=out)
-    np.negative(out, out=out, where=x < 0.0)
+    np.negative(out, out=out, where=x < _ZERO)
     return out
 
 
@@ -45,7 +53,7 @@ def sat_unit(x: np.ndarray, width: np.ndarray, out: np.ndarray, mixed: bool) -> 
     np.sign(x, out=out)
     if mixed:
         y = _div(x, width)
-        np.clip(y, -1.0, 1.0, out=y)
+        _clip(y, _NEG_ONE, _ONE, y)
         np.copyto(out, y, where=width > 0.0)
     return out
 
@@ -73,15 +81,17 @@ class _NFTSM:
         a, big, lv, sl, t = self.a, self.big, self.lv, self.sl, self.t
         np.abs(e, out=a)
         np.greater_equal(a, lam.es, out=big)
-        # |e| < e_s: lambda = (k1 + k2 |e|) e, slope k1 + 2 k2 |e|.
-        _mul(lam.k2, a, out=lv)
-        _add(lam.k1, lv, out=lv)
-        _mul(lv, e, out=lv)
-        _mul(lam.k2x2, a, out=sl)
-        _add(lam.k1, sl, out=sl)
-        if big.any():
+        nbig = _nnz(big)
+        if nbig != big.size:
+            # |e| < e_s: lambda = (k1 + k2 |e|) e, slope k1 + 2 k2 |e| (not needed when no |e| is below).
+            _mul(lam.k2, a, out=lv)
+            _add(lam.k1, lv, out=lv)
+            _mul(lv, e, out=lv)
+            _mul(lam.k2x2, a, out=sl)
+            _add(lam.k1, sl, out=sl)
+        if nbig:
             # |e| >= e_s: pe = beta |e|^p, lambda = sign(e) pe, slope p pe / |e|; pow only where needed.
-            if big.all():
+            if nbig == big.size:
                 np.power(a, lam.p, out=t)
                 _mul(lam.beta, t, out=t)
                 _mul(lam.p, t, out=sl)
@@ -150,6 +160,7 @@ class BatchCascade:
         n = p.n
         self.p = p
         self.dt = dt
+        self._dt0 = np.array(dt)  # the same value as a 0-d array (no conversion per call)
         self.pos_d = np.asarray(pos_d, dtype=float).reshape(3, n)  # P_d, world ENU, m
         self.vel_d = np.zeros((3, n))  # P_d', m/s
         self.acc_d = np.zeros((3, n))  # P_d'', m/s^2
@@ -163,6 +174,7 @@ class BatchCascade:
         self._all_aw_ordered = bool(p.antiwindup.all() and np.all(p.tau_b <= p.tau_h))
         self._mixed_blayer = bool((p.blayer > 0.0).any())
         self._any_aw = bool(p.antiwindup.any())
+        self._all_aw = bool(p.antiwindup.all())
         self.r4 = _Rows4(p)
         self._no_ff = ~p.feedforward if not p.feedforward.all() else None
         self._any_clip = bool(p.alloc_clip.any())
@@ -170,6 +182,9 @@ class BatchCascade:
         self._gz = np.zeros((3, n))
         self._gz[2] = p.gravity
         self._s3 = [np.empty((3, n)) for _ in range(4)]
+        self._u1_rows = tuple(self._s3[2])
+        self._target = self._s3[0]  # the attitude command filter's target (after the position loop)
+        self._rp_rows = (self._target[0], self._target[1])
         self._s4 = [np.empty((4, n)) for _ in range(8)]
         self._s1 = [np.empty(n) for _ in range(12)]
         self._ex1 = [np.empty(n) for _ in range(9)]  # exact-kinematics scratch of _attitude
@@ -227,13 +242,16 @@ class BatchCascade:
         PAPER-NOTES 5), with the az floor, tilt limit and |u1| limit as masks."""
         p = self.p
         s1 = self._s1
-        ux, uy, uz = s1[2], s1[3], s1[4]
-        np.copyto(ux, u1[0])
-        np.copyto(uy, u1[1])
-        np.copyto(uz, u1[2])
+        if u1 is self._s3[2]:  # the position loop's own scratch: limited in place, rows made once
+            ux, uy, uz = self._u1_rows
+        else:
+            ux, uy, uz = s1[2], s1[3], s1[4]
+            np.copyto(ux, u1[0])
+            np.copyto(uy, u1[1])
+            np.copyto(uz, u1[2])
         limited, cond = self._b1[0], self._b1[1]
         np.less(uz, p.az_min, out=limited)
-        if limited.any():
+        if _nnz(limited):
             np.copyto(uz, p.az_min, where=limited)
         h, hmax, k, norm, t = s1[5], s1[6], s1[7], s1[8], s1[9]
         _mul(ux, ux, out=h)
@@ -242,7 +260,7 @@ class BatchCascade:
         np.sqrt(h, out=h)
         _mul(uz, p.tan_tilt, out=hmax)
         np.greater(h, hmax, out=cond)
-        if cond.any():
+        if _nnz(cond):
             _div(hmax, h, out=k)
             np.multiply(ux, k, out=ux, where=cond)
             np.multiply(uy, k, out=uy, where=cond)
@@ -253,7 +271,7 @@ class BatchCascade:
         _add(norm, t, out=norm)
         np.sqrt(norm, out=norm)
         np.greater(norm, p.acc_max, out=cond)
-        if cond.any():
+        if _nnz(cond):
             _div(p.acc_max, norm, out=k)
             np.multiply(ux, k, out=ux, where=cond)
             np.multiply(uy, k, out=uy, where=cond)
@@ -261,14 +279,13 @@ class BatchCascade:
             np.copyto(norm, p.acc_max, where=cond)
             np.logical_or(limited, cond, out=limited)
         # roll_d = asin(max(-1, min(1, (ux s_psi - uy c_psi) / norm))), pitch_d = atan2(.., uz).
-        roll = s1[10]
+        roll, pitch = self._rp_rows  # the command filter's target rows
         _mul(ux, self.sps, out=roll)
         _mul(uy, self.cps, out=t)
         _sub(roll, t, out=roll)
         _div(roll, norm, out=roll)
-        np.clip(roll, -1.0, 1.0, out=roll)  # 1 if > 1, -1 if < -1, NaN kept: the float code's clamp
+        _clip(roll, _NEG_ONE, _ONE, roll)  # 1 if > 1, -1 if < -1, NaN kept: the float code's clamp
         np.arcsin(roll, out=roll)
-        pitch = s1[11]
         _mul(ux, self.cps, out=pitch)
         _mul(uy, self.sps, out=t)
         _add(pitch, t, out=pitch)
@@ -302,7 +319,7 @@ class BatchCascade:
             pr, qrr = rate[0], rate[1:3]
             icth, tth, a, t1, sec2, m, b0, b1, b2 = self._ex1
             e2, pq, qq, f2 = self._ex2
-            _div(1.0, cth, out=icth)
+            _div(_ONE, cth, out=icth)
             _mul(sth, icth, out=tth)
             _mul(qrr, sc_ph, out=e2)  # (q s_ph, r c_ph)
             _add(e2[0], e2[1], out=a)
@@ -412,14 +429,14 @@ class BatchCascade:
         _add(q, yw, out=q)
         qmin = np.minimum.reduce(q, axis=0, out=s1[4])
         qmax = np.maximum.reduce(q, axis=0, out=s1[5])
-        fits = np.greater_equal(qmin, 0.0, out=self._b1[0])
+        fits = np.greater_equal(qmin, _ZERO, out=self._b1[0])
         np.logical_and(fits, np.less_equal(qmax, top, out=self._b1[1]), out=fits)
         if self._any_clip:  # CTL_ALLOC clip: each w_i^2 of the exact inverse clipped to [0, w_max^2]
             clipped = np.where(q < 0.0, 0.0, q)
             clipped = np.where(clipped > top, top, clipped)
             np.copyto(q, clipped, where=p.alloc_clip)
             fits = fits | p.alloc_clip
-        if not fits.all():
+        if _nnz(fits) != fits.size:
             # min(rp), max(rp) as Python's min/max: the first extreme in rotor order.
             lo, hi = s1[4], s1[5]
             np.copyto(lo, rp[0])
@@ -429,7 +446,7 @@ class BatchCascade:
                 np.copyto(hi, rp[i], where=rp[i] > hi)
             span = _sub(hi, lo, out=s1[6])
             scale = np.greater(span, top, out=self._b1[1])
-            if scale.any():  # roll/pitch alone do not fit: scale them, no yaw
+            if _nnz(scale):  # roll/pitch alone do not fit: scale them, no yaw
                 k = _div(top, span, out=s1[7])
                 np.multiply(rp, k, out=rp, where=scale)
                 np.multiply(lo, k, out=lo, where=scale)
@@ -473,7 +490,7 @@ class BatchCascade:
         e = w - w_d, s = e + kappa int e, Gamma = -(k_m w^2 + c_v w)/j_r - w_d' + kappa e,
         c = (D + eta) sgn(s - z), tau = j_r (-Gamma - c - eps sgn(s) - k s), z' = tau/j_r + Gamma + c."""
         p = self.r4
-        dt = self.dt
+        dt = self._dt0
         s4 = self._s4
         wf = self.w_f
         d, e, s, gam, c, t, tau = s4[0], s4[1], s4[2], s4[3], s4[4], s4[5], self.tau_cmd
@@ -514,17 +531,18 @@ class BatchCascade:
         if self._any_aw:
             hi, lo, stop = self._b4
             np.greater(tau, p.tau_h, out=hi)
-            np.logical_and(hi, p.antiwindup, out=hi)
             np.less(tau, p.tau_b, out=lo)
-            np.logical_and(lo, p.antiwindup, out=lo)
+            if not self._all_aw:
+                np.logical_and(hi, p.antiwindup, out=hi)
+                np.logical_and(lo, p.antiwindup, out=lo)
             if self._all_aw_ordered:  # the same as the two masked copies when tau_b <= tau_h
-                np.clip(drive, p.tau_b, p.tau_h, out=drive)
+                _clip(drive, p.tau_b, p.tau_h, drive)
             else:
                 np.copyto(drive, p.tau_h, where=hi)
                 np.copyto(drive, p.tau_b, where=lo)
             # integrate unless saturated in the direction e asks: above, only e >= 0; below, only e <= 0
-            np.logical_and(hi, np.less(e, 0.0, out=stop), out=hi)
-            np.logical_and(lo, np.greater(e, 0.0, out=stop), out=lo)
+            np.logical_and(hi, np.less(e, _ZERO, out=stop), out=hi)
+            np.logical_and(lo, np.greater(e, _ZERO, out=stop), out=lo)
             np.logical_or(hi, lo, out=stop)
         _div(drive, p.jr, out=drive)
         _add(drive, gam, out=drive)
@@ -533,7 +551,7 @@ class BatchCascade:
         _add(self.z, drive, out=self.z)
         _mul(e, dt, out=t)
         if self._any_aw:
-            if stop.any():
+            if _nnz(stop):
                 np.add(self.integ, t, out=self.integ, where=~stop)
             else:
                 _add(self.integ, t, out=self.integ)
@@ -545,43 +563,48 @@ class BatchCascade:
         """One tick of all three loops for state x (16, N); returns tau_cmd (4, N) before sat (a view
         this object reuses: copy it to keep it). trig: sin and cos of x[6:9] as BatchPlant.trig gives
         them (computed here when absent)."""
-        p = self.p
-        dt = self.dt
         with np.errstate(all="ignore"):
-            # Position loop (paper: u_1 law, d_hat_1' = r_1 s_1), then u1 -> (T, phi_d, theta_d).
-            u1, s1 = self._position(x)
-            roll_d, pitch_d, limited = self._invert_thrust(u1)
-            t3 = self._s3[3]
-            _mul(p.pos_r, s1, out=t3)
-            _mul(t3, dt, out=t3)
-            if self._any_aw:
-                hold = np.logical_and(limited, p.antiwindup, out=limited)
-                if hold.any():
-                    np.add(self.d1, t3, out=self.d1, where=~hold)
-                else:
-                    _add(self.d1, t3, out=self.d1)
+            return self._update(x, trig)
+
+    def _update(self, x: np.ndarray, trig: np.ndarray | None = None) -> np.ndarray:
+        """update() without its errstate: for a caller that holds np.errstate(all="ignore") itself."""
+        p = self.p
+        dt = self._dt0
+        # Position loop (paper: u_1 law, d_hat_1' = r_1 s_1), then u1 -> (T, phi_d, theta_d).
+        u1, s1 = self._position(x)
+        roll_d, pitch_d, limited = self._invert_thrust(u1)
+        t3 = self._s3[3]
+        _mul(p.pos_r, s1, out=t3)
+        _mul(t3, dt, out=t3)
+        if self._any_aw:
+            hold = limited if self._all_aw else np.logical_and(limited, p.antiwindup, out=limited)
+            if _nnz(hold):
+                np.add(self.d1, t3, out=self.d1, where=~hold)
             else:
                 _add(self.d1, t3, out=self.d1)
-            # Command filter: Phi_d, Phi_d', Phi_d'' (filters.second_order, PAPER-NOTES 7).
-            ax, av, aa = self.att_x, self.att_v, self.att_a
-            target = self._s3[0]
+        else:
+            _add(self.d1, t3, out=self.d1)
+        # Command filter: Phi_d, Phi_d', Phi_d'' (filters.second_order, PAPER-NOTES 7).
+        ax, av, aa = self.att_x, self.att_v, self.att_a
+        target = self._target
+        if roll_d is not self._rp_rows[0]:  # else _invert_thrust wrote them there already
             np.copyto(target[0], roll_d)
             np.copyto(target[1], pitch_d)
-            _sub(self.yaw_d, ax[2], out=target[2])
-            wrap_pi(target[2], out=target[2])
-            _add(ax[2], target[2], out=target[2])
-            _sub(target, ax, out=target)
-            _mul(p.wn2, target, out=aa)
-            _mul(p.zwn2, av, out=target)
-            _sub(aa, target, out=aa)
-            _mul(aa, dt, out=target)
-            _add(av, target, out=av)
-            _mul(av, dt, out=target)
-            _add(ax, target, out=ax)
-            tau_a, s2 = self._attitude(x, trig)
-            _mul(p.att_r, s2, out=t3)
-            _mul(t3, dt, out=t3)
-            _add(self.d2, t3, out=self.d2)
-            # Allocation (inverse mixer) and the rotor speed loop with its observer.
-            w_d = self._allocate(self.thrust, tau_a)
-            return self._rotor(x[12:16], w_d)
+        _sub(self.yaw_d, ax[2], out=target[2])
+        wrap_pi(target[2], out=target[2])
+        _add(ax[2], target[2], out=target[2])
+        _sub(target, ax, out=target)
+        _mul(p.wn2, target, out=aa)
+        _mul(p.zwn2, av, out=target)
+        _sub(aa, target, out=aa)
+        _mul(aa, dt, out=target)
+        _add(av, target, out=av)
+        _mul(av, dt, out=target)
+        _add(ax, target, out=ax)
+        tau_a, s2 = self._attitude(x, trig)
+        _mul(p.att_r, s2, out=t3)
+        _mul(t3, dt, out=t3)
+        _add(self.d2, t3, out=self.d2)
+        # Allocation (inverse mixer) and the rotor speed loop with its observer.
+        w_d = self._allocate(self.thrust, tau_a)
+        return self._rotor(x[12:16], w_d)

@@ -20,6 +20,12 @@ _mul = np.multiply
 _add = np.add
 _sub = np.subtract
 _div = np.divide
+_nnz = np.count_nonzero  # a truth test of a mask at a third of ndarray.any()'s cost
+# Constants as 0-d float64 arrays: the same value as the Python float, without the per-call conversion.
+_ZERO = np.array(0.0)
+_ONE = np.array(1.0)
+_TWO = np.array(2.0)
+_RUNAWAY_0D = np.array(_RUNAWAY)
 
 
 class BatchPlant:
@@ -69,6 +75,13 @@ class BatchPlant:
         self._total = np.empty(n)
         self._bad = np.empty(n, dtype=bool)
         self._tmp = np.empty(n, dtype=bool)
+        self._absum = np.empty(n)
+        self._hs: dict = {}
+        self._all_ground = bool(np.all(p.ground))
+        self._any_ground = bool(np.any(p.ground))
+        # Row views of the two state buffers (they swap every step), made once.
+        self._w_of = {id(b): b[12:16] for b in (self.x, self._n)}
+        self._z_of = {id(b): b[2] for b in (self.x, self._n)}
         self._neg4 = np.empty((4, n), dtype=bool)
         self._vcache: dict = {}
         q, d, e = self._q, self._dir, self._e2
@@ -168,7 +181,7 @@ class BatchPlant:
         # Exact ZYX Euler kinematics Phi' = W(Phi) Omega (PAPER-NOTES 6).
         mul(qrr, sc_ph, out=e01)  # (q s_ph, r c_ph)
         a = add(e0, e1, out=self._a)
-        icth = _div(1.0, cth, out=self._icth)
+        icth = _div(_ONE, cth, out=self._icth)
         mul(a, sth, out=t1)
         mul(t1, icth, out=t1)
         add(pr, t1, out=o6)
@@ -205,6 +218,11 @@ class BatchPlant:
 
     def step(self, tau_cmd: np.ndarray, dt: float) -> None:
         """Advance dt seconds with the commanded motor torques (4, N) held, saturated by sat(.)."""
+        with np.errstate(all="ignore"):
+            self._step(tau_cmd, dt)
+
+    def _step(self, tau_cmd: np.ndarray, dt: float) -> None:
+        """step() without its errstate: for a caller that holds np.errstate(all="ignore") itself."""
         p = self.p
         ta = self.tau_applied
         # sat(tau_i): hi if tau > hi else lo if tau < lo else tau (a lost vehicle keeps its last one).
@@ -223,47 +241,52 @@ class BatchPlant:
         _mul(self._u, self._ijr4, out=self._u)
         x, xs, n = self.x, self._xs, self._n
         k1, k2, k3, k4 = self._k
-        h2 = 0.5 * dt
+        hs = self._hs.get(dt)
+        if hs is None:  # dt / 2, dt, dt / 6 as 0-d arrays (the same values as the Python floats)
+            hs = self._hs[dt] = (np.array(0.5 * dt), np.array(dt), np.array(dt / 6.0))
+        h2, h1, h6 = hs
         f = self._f
-        with np.errstate(all="ignore"):
-            f(x, k1, self.trig())
-            _mul(k1, h2, out=xs)
-            _add(x, xs, out=xs)
-            f(xs, k2)
-            _mul(k2, h2, out=xs)
-            _add(x, xs, out=xs)
-            f(xs, k3)
-            _mul(k3, dt, out=xs)
-            _add(x, xs, out=xs)
-            f(xs, k4)
-            h6 = dt / 6.0
-            _add(k2, k3, out=k2)
-            _mul(k2, 2.0, out=k2)
-            _add(k1, k2, out=k1)
-            _add(k1, k4, out=k1)
-            _mul(k1, h6, out=k1)
-            _add(x, k1, out=n)
-            total = np.add.reduce(n, axis=0, out=self._total)
+        f(x, k1, self.trig())
+        _mul(k1, h2, out=xs)
+        _add(x, xs, out=xs)
+        f(xs, k2)
+        _mul(k2, h2, out=xs)
+        _add(x, xs, out=xs)
+        f(xs, k3)
+        _mul(k3, h1, out=xs)
+        _add(x, xs, out=xs)
+        f(xs, k4)
+        _add(k2, k3, out=k2)
+        _mul(k2, _TWO, out=k2)
+        _add(k1, k2, out=k1)
+        _add(k1, k4, out=k1)
+        _mul(k1, h6, out=k1)
+        _add(x, k1, out=n)
+        total = np.add.reduce(n, axis=0, out=self._total)
         # Diverged (or non-finite): freeze the last finite state and report the time, per vehicle.
-        bad = self._bad
-        np.greater(total, -_RUNAWAY, out=bad)
-        np.less(total, _RUNAWAY, out=self._tmp)
-        np.logical_and(bad, self._tmp, out=bad)
-        np.logical_not(bad, out=bad)
-        np.logical_and(bad, np.logical_not(self.lost, out=self._tmp), out=self._tmp)  # newly lost
-        if bad.any():  # (a masked copy costs as much as a sin per element: only when some vehicle is hit)
-            np.copyto(self.lost_at, self.t, where=self._tmp)
+        # -R < total < R is |total| < R (NaN fails both); the masks are built only when one fails.
+        ok = np.less(np.abs(total, out=self._absum), _RUNAWAY_0D, out=self._tmp)
+        if _nnz(ok) != ok.size:  # (a masked copy costs as much as a sin per element: only when hit)
+            bad = np.logical_not(ok, out=self._bad)
+            new = np.logical_and(bad, np.logical_not(self.lost, out=self._tmp), out=self._tmp)
+            np.copyto(self.lost_at, self.t, where=new)
             np.logical_or(self.lost, bad, out=self.lost)
             self._any_lost = True
         self.t += dt
         # Rotors are driven one way only (ESC), so a speed never reverses through zero.
-        w = n[12:16]
-        neg = np.less(w, 0.0, out=self._neg4)
-        if neg.any():
-            np.copyto(w, 0.0, where=neg)
+        w = self._w_of[id(n)]
+        neg = np.less(w, _ZERO, out=self._neg4)
+        if _nnz(neg):
+            np.copyto(w, _ZERO, where=neg)
         # Ground contact at z = 0: the ground pushes back, holds the vehicle level and still.
-        contact = np.logical_and(p.ground, n[2] <= 0.0, out=bad)
-        if contact.any():
+        contact = np.less_equal(self._z_of[id(n)], _ZERO, out=self._bad)
+        if self._all_ground:
+            pass
+        elif self._any_ground:
+            np.logical_and(p.ground, contact, out=contact)
+        else:
+            contact.fill(False)
+        if _nnz(contact):
             np.copyto(n[2:8], 0.0, where=contact)
             np.copyto(n[9:12], 0.0, where=contact)
         if self._any_lost:

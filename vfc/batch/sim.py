@@ -120,46 +120,56 @@ def simulate_batch(
     y_rows = np.empty((4, n))
     rows_idx = np.array([0, 1, 2, 8])
     every = max(1, (steps + 1) // 100)
-    for k in range(steps + 1):
-        t = k * dt
-        on = (t_on <= t) & (t < t_off)
-        change = on != active
-        if change.any():
-            switch_on = change & on
-            if switch_on.any():
-                plant.set_disturbance(pulse_f, pulse_t, pulse_r, wind, where=switch_on)
-            switch_off = change & ~on
-            if switch_off.any():
-                plant.set_disturbance(zeros3, zeros3, zeros4, wind, where=switch_off)
-            active = on
-        x = plant.x
-        cmd = ctrl.update(x, plant.trig())
-        # A finite sum means every entry is finite (NaN and inf propagate); else check them one by one.
-        if math.isfinite(np.add.reduce(cmd, axis=None)) or np.isfinite(cmd).all(axis=0, out=good).all():
-            np.copyto(tau, cmd)
-            np.copyto(last_good, cmd)
-        else:  # NaN never reaches the plant
-            np.isfinite(cmd).all(axis=0, out=good)
-            bad_count += ~good
-            np.copyto(tau, np.where(good, cmd, last_good))
-            np.copyto(last_good, tau)
-        if record:
-            h = history[k]
-            h[0] = t
-            for name, i in _STATE_COLS.items():
-                h[COLUMNS.index(name)] = x[i]
-            h[4:7] = pos_d
-            h[10] = yaw_d
-            h[15:19] = tau
-        np.take(x, rows_idx, axis=0, out=y_rows)
-        if k < steps:
-            plant.step(tau, dt)
-            ta = plant.tau_applied
-        else:
-            np.clip(tau, p.tau_b, p.tau_h, out=ta)
-        if record:
-            history[k, 19:23] = ta
-        acc.add(t, y_rows, tau, ta, x[6:8])
-        if progress is not None and (k % every == 0 or k == steps):
-            progress(k, steps)
+    # The pulse masks can only change at a tick inside [earliest start, latest end]: outside it every
+    # vehicle is off (as the masks say), so they are evaluated there only.
+    t_first, t_last = float(t_on.min()), float(t_off.max())
+    any_active = False
+    # One errstate for the whole flight (the plant's and the cascade's steps hold their own otherwise).
+    step = plant._step
+    update = ctrl._update if type(ctrl).update is BatchCascade.update else ctrl.update
+    with np.errstate(all="ignore"):
+        for k in range(steps + 1):
+            t = k * dt
+            if any_active or t_first <= t <= t_last:
+                on = (t_on <= t) & (t < t_off)
+                change = on != active
+                if np.count_nonzero(change):
+                    switch_on = change & on
+                    if np.count_nonzero(switch_on):
+                        plant.set_disturbance(pulse_f, pulse_t, pulse_r, wind, where=switch_on)
+                    switch_off = change & ~on
+                    if np.count_nonzero(switch_off):
+                        plant.set_disturbance(zeros3, zeros3, zeros4, wind, where=switch_off)
+                    active = on
+                any_active = bool(np.count_nonzero(active))
+            x = plant.x
+            cmd = update(x, plant.trig())
+            # A finite sum means every entry is finite (NaN and inf propagate); else check them one by one.
+            if math.isfinite(np.add.reduce(cmd, axis=None)) or np.isfinite(cmd).all(axis=0, out=good).all():
+                np.copyto(tau, cmd)
+                np.copyto(last_good, cmd)
+            else:  # NaN never reaches the plant
+                np.isfinite(cmd).all(axis=0, out=good)
+                bad_count += ~good
+                np.copyto(tau, np.where(good, cmd, last_good))
+                np.copyto(last_good, tau)
+            if record:
+                h = history[k]
+                h[0] = t
+                for name, i in _STATE_COLS.items():
+                    h[COLUMNS.index(name)] = x[i]
+                h[4:7] = pos_d
+                h[10] = yaw_d
+                h[15:19] = tau
+            np.take(x, rows_idx, axis=0, out=y_rows)
+            if k < steps:
+                step(tau, dt)
+                ta = plant.tau_applied
+            else:
+                np.clip(tau, p.tau_b, p.tau_h, out=ta)
+            if record:
+                history[k, 19:23] = ta
+            acc.add(t, y_rows, tau, ta, x[6:8])
+            if progress is not None and (k % every == 0 or k == steps):
+                progress(k, steps)
     return BatchResult(acc.finish(), plant.lost_at.copy(), bad_count, history)
