@@ -56,14 +56,23 @@ class Drain:
             except OSError:
                 return
             self.count += 1
-            # MAVLink 2: magic 0xFD, msgid in bytes 7..9; HEARTBEAT is 0.
-            if self.first_heartbeat is None and data[:1] == b"\xfd" and data[7:10] == b"\0\0\0":
+            if self.first_heartbeat is None and _has_heartbeat(data):
                 self.first_heartbeat = time.perf_counter()
 
     def close(self) -> None:
         self._stop = True
         self._t.join(timeout=1)
         self.sock.close()
+
+
+def _has_heartbeat(data: bytes) -> bool:
+    """Walk the MAVLink 2 frames of a datagram (vfc sends one tick's frames together): any HEARTBEAT?"""
+    i = 0
+    while i + 10 <= len(data) and data[i] == 0xFD:
+        if data[i + 7 : i + 10] == b"\0\0\0":  # msgid 0
+            return True
+        i += 12 + data[i + 1] + (13 if data[i + 2] & 1 else 0)  # header + payload + CRC (+ signature)
+    return False
 
 
 def _cpu_s(pid: int) -> float:

@@ -43,6 +43,9 @@ class FakeLink:
     def write(self, buf: bytes) -> None:
         self.sent.append(bytes(buf))
 
+    def flush(self) -> None:
+        pass
+
     def close(self) -> None:
         pass
 

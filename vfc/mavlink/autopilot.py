@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import logging
 import math
+import select
 import time
 from typing import Any
 
@@ -44,6 +45,8 @@ class Autopilot:
         self.missions = MissionService(self)
         self.commands = commands.CommandService(self)
         self.channels: list[Channel] = []
+        self._readable = select.poll()  # the UDP links' sockets: one syscall tells which have data
+        self._polled: dict[int, int] = {}  # channel index -> fd of its UDP socket
         self._after: list[tuple[Channel, Any]] = []
         self._throttle: dict[str, float] = {}
         # Called with (channel, message) for every parsed frame, BAD_DATA included (tlog, signing).
@@ -90,6 +93,10 @@ class Autopilot:
                 hook(ch)
             self.scheduler.add_channel(ch, self.vehicle.k)
             self.channels.append(ch)
+            fd = link.fileno()
+            if fd is not None:
+                self._readable.register(fd, select.POLLIN)
+                self._polled[i] = fd
             log.info(
                 "link %d: %s",
                 i,
@@ -99,17 +106,25 @@ class Autopilot:
 
     def close(self) -> None:
         for ch in self.channels:
-            ch.link.close()
+            ch.link.close()  # sends what is still queued first
         self.channels = []
+        self._readable, self._polled = select.poll(), {}
 
     # ---- per tick ---------------------------------------------------------------------------------
     def emit(self, k: int) -> None:
+        """Send the streams due at tick k, and everything written this tick, one datagram a link."""
         self.scheduler.emit(self.channels, k)
+        for ch in self.channels:
+            ch.link.flush()
 
     def poll(self, k: int) -> None:
         """Read and answer everything waiting on every link, then the vehicle's notices."""
         own = (self.sysid, 1)
+        polled = self._polled
+        ready = {fd for fd, _ in self._readable.poll(0)} if polled else ()
         for ch in self.channels:
+            if ch.index in polled and polled[ch.index] not in ready:
+                continue  # nothing waiting on this socket
             signed_only = ch.mav.signing.secret_key is not None
             for i, data in enumerate(ch.link.read()):
                 try:
@@ -145,6 +160,8 @@ class Autopilot:
             for seq in v.drain_reached():
                 self.broadcast(self.d.MAVLink_mission_item_reached_message(seq))
                 self.broadcast(self.telemetry.mission_current())
+        for ch in self.channels:
+            ch.link.flush()  # replies leave now, not a tick later
 
     def _for_me(self, m: Any) -> bool:
         ts = getattr(m, "target_system", 0)

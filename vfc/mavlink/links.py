@@ -13,10 +13,12 @@ import time
 from typing import Any
 
 from vfc.errors import VfcError
+from vfc.mavlink.wire import encoder
 
 MAX_PEERS = 8  # a link replies to at most this many distinct talkers at once
 PEER_TIMEOUT_S = 5.0  # wall seconds without a valid frame after which a talker's slot is free again
 _READ_BURST = 64  # datagrams read per poll at most, so a flood cannot stall the loop
+DATAGRAM_MAX = 1200  # bytes: frames written in one tick leave in one datagram up to this size (< MTU)
 
 
 class UdpLink:
@@ -31,6 +33,8 @@ class UdpLink:
         self.sock: socket.socket | None = None
         self.errors = 0
         self.sources: list[tuple[str, int]] = []  # sender of each datagram of the last read()
+        self._queued: list[bytes] = []  # frames written since the last flush()
+        self._queued_n = 0  # their bytes
 
     def open(self) -> None:
         s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -42,6 +46,9 @@ class UdpLink:
             self.peers = [self._addr]
         s.setblocking(False)
         self.sock = s
+
+    def fileno(self) -> int | None:
+        return self.sock.fileno() if self.sock else None
 
     @property
     def local_port(self) -> int:
@@ -93,17 +100,34 @@ class UdpLink:
         last[addr] = now
 
     def write(self, buf: bytes) -> None:
+        """Queue a frame; `flush()` sends the queue as one datagram (as PX4 and ArduPilot do on UDP)."""
+        if self.sock is None:
+            return
+        if self._queued_n + len(buf) > DATAGRAM_MAX:
+            self.flush()
+        self._queued.append(buf)
+        self._queued_n += len(buf)
+
+    def flush(self) -> None:
+        """Send the queued frames to every peer in one datagram each."""
+        q = self._queued
+        if not q:
+            return
+        data = q[0] if len(q) == 1 else b"".join(q)
+        q.clear()
+        self._queued_n = 0
         s = self.sock
         if s is None:
             return
         for p in self.peers:
             try:
-                s.sendto(buf, p)
-            except OSError:  # nobody listening, buffer full: the packet is lost, the vehicle goes on
+                s.sendto(data, p)
+            except OSError:  # nobody listening, buffer full: the datagram is lost, the vehicle goes on
                 self.errors += 1
 
     def close(self) -> None:
         if self.sock is not None:
+            self.flush()
             self.sock.close()
             self.sock = None
 
@@ -127,6 +151,9 @@ class MavutilLink:
     def heard(self, i: int) -> None:
         pass  # mavutil keeps its own peer
 
+    def fileno(self) -> int | None:
+        return None  # read every poll (mavutil buffers on its own)
+
     def read(self) -> list[bytes]:
         try:
             data = self.conn.recv(65535)
@@ -140,6 +167,9 @@ class MavutilLink:
             self.conn.write(buf)
         except OSError:
             self.errors += 1
+
+    def flush(self) -> None:
+        pass  # written at once
 
     def close(self) -> None:
         if self.conn is not None:
@@ -174,4 +204,15 @@ class Channel:
         self.bad = 0
 
     def send(self, msg: Any) -> None:
-        self.mav.send(msg)
+        """Frame and write msg: `vfc.mavlink.wire` for unsigned numeric messages, else pymavlink."""
+        mav = self.mav
+        enc = encoder(type(msg))
+        if enc is None or mav.signing.sign_outgoing or mav.send_callback is not None:
+            mav.send(msg)
+            return
+        seq = mav.seq
+        buf = enc.frame(msg, seq, mav.srcSystem, mav.srcComponent)
+        mav.file.write(buf)  # the link, or the tlog wrapped around it
+        mav.seq = (seq + 1) % 256
+        mav.total_packets_sent += 1
+        mav.total_bytes_sent += len(buf)

@@ -79,6 +79,9 @@ class _RecordingLink:
         self._tlog.record(buf)
         self._link.write(buf)
 
+    def flush(self) -> None:
+        self._link.flush()
+
     def __getattr__(self, name: str) -> Any:
         return getattr(self._link, name)
 
