@@ -67,6 +67,17 @@ class MetricsAccumulator:
         self._min_cmd4 = np.full((4, n), np.inf)
         self._peak_app4 = np.full((4, n), -np.inf)
         self._min_app4 = np.full((4, n), np.inf)
+        # Rows before the pulse: all of them while t < the earliest pulse, none from the latest on.
+        # (t < NaN is false: a NaN pulse time is never ahead, so no row is before it for every vehicle.)
+        finite = self.pulse_s[~np.isnan(self.pulse_s)]
+        full = finite.size == n and n > 0
+        self._pulse_first = float(finite.min()) if full else -np.inf
+        self._pulse_last = float(finite.max()) if finite.size else -np.inf
+        self._all_pre_rows = 0  # rows with every vehicle before its pulse (added to pre_count in finish)
+        self._e3 = self._err[:3]
+        self._target3 = self.target[:3]
+        self._tilt01 = (self._tilt[0], self._tilt[1])
+        self._d2ok = np.empty(n, dtype=bool)
 
     def add(
         self,
@@ -91,27 +102,33 @@ class MetricsAccumulator:
                 self.lost_limit = (span + _LOST_DIST) ** 2
         if _LOST_TILT is not None and tilt is not None:
             # control_lost_at: first row flipped past 90 deg or flown LOST_DISTANCE_M beyond the span.
-            e = self._err[:3]
-            np.subtract(y[:3], self.target[:3], out=e)
+            e = self._e3
+            np.subtract(y[:3], self._target3, out=e)
             np.multiply(e, e, out=e)
             d2 = np.add.reduce(e, axis=0, out=self._d2)  # (e0^2 + e1^2) + e2^2
             np.abs(tilt, out=self._tilt)
-            tmax = np.maximum(self._tilt[0], self._tilt[1], out=self._tmax)
+            tmax = np.maximum(*self._tilt01, out=self._tmax)
             gone = np.greater(tmax, _LOST_TILT, out=self._g1)
-            np.logical_or(gone, d2 > self.lost_limit, out=gone)
-            if gone.any():
+            np.logical_or(gone, np.greater(d2, self.lost_limit, out=self._d2ok), out=gone)
+            if np.count_nonzero(gone):
                 np.copyto(self.control_lost, t, where=gone & np.isnan(self.control_lost))
         self._times.append(t)
         err, out = self._err, self._out
         np.subtract(y, self.target, out=err)
-        pre = t < self.pulse_s  # row index below the first one at or after the pulse
         np.greater(np.abs(err, out=self._abs), self.band, out=out)
-        all_pre = pre.all()
+        # pre: row before the pulse (its index below the first one at or after the pulse), per vehicle;
+        # the same for every vehicle while t is before the earliest or at / after the latest pulse.
+        all_pre = t < self._pulse_first
+        none_pre = not (t < self._pulse_last)
+        pre = None if all_pre or none_pre else t < self.pulse_s
         # last tick outside the band, kept as k + 1 (0: never) by a max: k only grows, and a masked
         # copy costs as much per element as a sin.
         k1 = self._k1
-        if all_pre or pre.any():
-            self.pre_count += pre
+        if not none_pre:
+            if all_pre:
+                self._all_pre_rows += 1
+            else:
+                self.pre_count += pre
             np.multiply(out if all_pre else out & pre, k + 1, out=k1)
             np.maximum(self._last_pre1, k1, out=self._last_pre1)
             np.multiply(err, self.sign, out=err)
@@ -119,7 +136,10 @@ class MetricsAccumulator:
                 np.fmax(self.over, err, out=self.over)  # err where err > over (NaN ignored)
             else:
                 np.copyto(self.over, err, where=pre & (err > self.over))
-        if not all_pre:
+        if none_pre:
+            np.multiply(out, k + 1, out=k1)
+            np.maximum(self._last_post1, k1, out=self._last_post1)
+        elif not all_pre:
             np.multiply(out & ~pre, k + 1, out=k1)
             np.maximum(self._last_post1, k1, out=self._last_post1)
         # Torque extremes kept per rotor (reduced over the rotors in finish); saturated ticks counted here.
@@ -137,6 +157,9 @@ class MetricsAccumulator:
         n_rows = self.count
         if n_rows == 0:
             raise ValueError("no rows were added")
+        if self._all_pre_rows:
+            self.pre_count += self._all_pre_rows
+            self._all_pre_rows = 0
         self.last_out_pre = self._last_pre1 - 1
         self.last_out_post = self._last_post1 - 1
         self.peak_cmd = self._peak_cmd4.max(axis=0)

@@ -79,9 +79,9 @@ class BatchPlant:
         self._hs: dict = {}
         self._all_ground = bool(np.all(p.ground))
         self._any_ground = bool(np.any(p.ground))
-        # Row views of the two state buffers (they swap every step), made once.
-        self._w_of = {id(b): b[12:16] for b in (self.x, self._n)}
-        self._z_of = {id(b): b[2] for b in (self.x, self._n)}
+        # Row views (rotor speeds, z) of the two state buffers (they swap every step), made once.
+        self._rows_a = (self.x, self.x[12:16], self.x[2])
+        self._rows_b = (self._n, self._n[12:16], self._n[2])
         self._neg4 = np.empty((4, n), dtype=bool)
         self._vcache: dict = {}
         q, d, e = self._q, self._dir, self._e2
@@ -274,12 +274,14 @@ class BatchPlant:
             self._any_lost = True
         self.t += dt
         # Rotors are driven one way only (ESC), so a speed never reverses through zero.
-        w = self._w_of[id(n)]
+        buf, w, z = self._rows_a if n is self._rows_a[0] else self._rows_b
+        if buf is not n:
+            w, z = n[12:16], n[2]
         neg = np.less(w, _ZERO, out=self._neg4)
         if _nnz(neg):
             np.copyto(w, _ZERO, where=neg)
         # Ground contact at z = 0: the ground pushes back, holds the vehicle level and still.
-        contact = np.less_equal(self._z_of[id(n)], _ZERO, out=self._bad)
+        contact = np.less_equal(z, _ZERO, out=self._bad)
         if self._all_ground:
             pass
         elif self._any_ground:
