@@ -57,6 +57,7 @@ class MetricsAccumulator:
         self._last_post1 = np.zeros((4, n), dtype=np.int64)
         self._out = np.empty((4, n), dtype=bool)
         self._sat4 = np.empty((4, n), dtype=bool)
+        self._sat4b = np.empty((4, n), dtype=bool)
         self._g1 = np.empty(n, dtype=bool)
         self._d2 = np.empty(n)
         self._tilt = np.empty((2, n))
@@ -123,28 +124,34 @@ class MetricsAccumulator:
         pre = None if all_pre or none_pre else t < self.pulse_s
         # last tick outside the band, kept as k + 1 (0: never) by a max: k only grows, and a masked
         # copy costs as much per element as a sin.
+        # (Skipped when every response is inside its band: the max would keep every entry.)
         k1 = self._k1
+        outside = np.count_nonzero(out)
         if not none_pre:
             if all_pre:
                 self._all_pre_rows += 1
             else:
                 self.pre_count += pre
-            np.multiply(out if all_pre else out & pre, k + 1, out=k1)
-            np.maximum(self._last_pre1, k1, out=self._last_pre1)
+            if outside:
+                np.multiply(out if all_pre else out & pre, k + 1, out=k1)
+                np.maximum(self._last_pre1, k1, out=self._last_pre1)
             np.multiply(err, self.sign, out=err)
             if all_pre:
                 np.fmax(self.over, err, out=self.over)  # err where err > over (NaN ignored)
             else:
                 np.copyto(self.over, err, where=pre & (err > self.over))
         if none_pre:
-            np.multiply(out, k + 1, out=k1)
-            np.maximum(self._last_post1, k1, out=self._last_post1)
-        elif not all_pre:
+            if outside:
+                np.multiply(out, k + 1, out=k1)
+                np.maximum(self._last_post1, k1, out=self._last_post1)
+        elif not all_pre and outside:
             np.multiply(out & ~pre, k + 1, out=k1)
             np.maximum(self._last_post1, k1, out=self._last_post1)
         # Torque extremes kept per rotor (reduced over the rotors in finish); saturated ticks counted here.
-        sat = np.logical_or(tau_cmd > self._tau_h4, tau_cmd < self._tau_b4, out=self._sat4)
-        self.sat_ticks += np.logical_or.reduce(sat, axis=0, out=self._g1)
+        sat = np.greater(tau_cmd, self._tau_h4, out=self._sat4)
+        np.logical_or(sat, np.less(tau_cmd, self._tau_b4, out=self._sat4b), out=sat)
+        if np.count_nonzero(sat):  # (no tick to count when no rotor of any vehicle is saturated)
+            self.sat_ticks += np.logical_or.reduce(sat, axis=0, out=self._g1)
         np.maximum(self._peak_cmd4, tau_cmd, out=self._peak_cmd4)
         np.minimum(self._min_cmd4, tau_cmd, out=self._min_cmd4)
         np.maximum(self._peak_app4, tau_app, out=self._peak_app4)

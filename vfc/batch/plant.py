@@ -53,9 +53,6 @@ class BatchPlant:
         self._trig_valid = False
         self._e2 = np.empty((2, n))
         self._g2 = np.empty((2, n))
-        self._kj2 = np.stack([p.k_jyz, p.k_jzx])
-        self._kg2 = np.stack([p.k_gx, -p.k_gy])  # a - k w == a + (-k) w exactly
-        self._kl2 = np.stack([p.k_lx, p.k_ly])
         self._q = np.empty((4, n))
         self._u = np.empty((4, n))  # rotor input u_i, rad/s^2
         r4 = lambda a: np.ascontiguousarray(np.broadcast_to(a, (4, n)))  # noqa: E731
@@ -85,10 +82,12 @@ class BatchPlant:
         self._neg4 = np.empty((4, n), dtype=bool)
         self._vcache: dict = {}
         q, d, e = self._q, self._dir, self._e2
-        self._qv = (q[0], q[1], q[2], q[3], q[3:1:-1], q[1::-1])
-        self._dv = (d[0], d[1], d[2], d[0:2])
+        self._qv = (q[0], q[1], q[2], q[3])
+        self._rrv = tuple(self._rr)
+        self._dv = (d[0], d[1], d[2])
         self._ev = (e[0], e[1])
-        self._td01, self._td2 = self.torque_dist[0:2], self.torque_dist[2]
+        self._td0, self._td1, self._td2 = self.torque_dist
+        self._neg_kgy = -p.k_gy
 
     def set_disturbance(
         self,
@@ -123,12 +122,12 @@ class BatchPlant:
         if v is None:
             a = arr
             if kind == "x":  # stage state
-                v = (a[3:6], a[6:9], a[9], a[10], a[11], a[10:12], a[10:8:-1], a[12:16])
+                v = (a[3:6], a[6:9], a[9], a[10], a[11], a[12:16])
                 v += (a[12], a[13], a[14], a[15])
             elif kind == "out":  # derivative
-                v = (a[0:3], a[3:6], a[5], a[6], a[7], a[8], a[9:11], a[11], a[12:16])
+                v = (a[0:3], a[3:6], a[5], a[6], a[7], a[8], a[9], a[10], a[11], a[12:16])
             else:  # trig: sin (phi, theta, psi), cos (phi, theta, psi)
-                v = (a[0:3], a[3:6], a[0], a[1], a[3], a[4], a[5::-3], a[2::3], a[0::3], a[3::-3])
+                v = (a[0:3], a[3:6], a[0], a[1], a[3], a[4], a[2], a[5])
             self._vcache[key] = (arr, v)  # arr kept: its id stays its own
         else:
             v = v[1]
@@ -143,34 +142,40 @@ class BatchPlant:
         p = self.p
         mul, add, sub = _mul, _add, _sub
         t1 = self._t1
-        vel, ang, pr, qr, rr_, qrr, qp, w, w0, w1, w2, w3 = self._views(x, "x")
-        o03, acc, acc2, o6, o7, o8, o910, o11, orot = self._views(out, "out")
+        vel, ang, pr, qr, rr_, w, w0, w1, w2, w3 = self._views(x, "x")
+        o03, acc, acc2, o6, o7, o8, o9, o10, o11, orot = self._views(out, "out")
         np.copyto(o03, vel)
         if trig is None:
             trig = self._trig
             s03, c03 = self._views(trig, "trig")[:2]
             np.sin(ang, out=s03)
             np.cos(ang, out=c03)
-        _s, _c, sph, sth, cph, cth, cs_psi, sc_psi, sc_ph, cs_ph = self._views(trig, "trig")
-        q = mul(w, w, out=self._q)
-        q0, q1, q2, q3, q32, q10 = self._qv
+        _s, _c, sph, sth, cph, cth, sps, cps = self._views(trig, "trig")
+        mul(w, w, out=self._q)
+        q0, q1, q2, q3 = self._qv
         # Thrust from the mixing matrix (paper, [T; tau_a] = M w^2): T/m = b/m sum w_i^2.
-        tm = np.add.reduce(q, axis=0, out=self._tm)  # ((q1 + q2) + q3) + q4
+        tm = add(q0, q1, out=self._tm)  # ((q1 + q2) + q3) + q4 (three row adds: cheaper than a reduce)
+        add(tm, q2, out=tm)
+        add(tm, q3, out=tm)
         mul(p.bm, tm, out=tm)
         # Translational dynamics V' = -g e_z - C_d/m |V| V + T/m R e_z + D1, drag on air-relative V.
         r = sub(vel, self.wind, out=self._r)
         rr = mul(r, r, out=self._rr)
-        kd = np.add.reduce(rr, axis=0, out=self._kd)
+        rr0, rr1, rr2 = self._rrv
+        kd = add(rr0, rr1, out=self._kd)  # (r0^2 + r1^2) + r2^2
+        add(kd, rr2, out=kd)
         np.sqrt(kd, out=kd)
         mul(p.cdm, kd, out=kd)
         csc = mul(cph, sth, out=self._csc)
         d = self._dir
-        d0, d1, d2, d01 = self._dv
-        e01 = self._e2
+        d0, d1, d2 = self._dv
         e0, e1 = self._ev
-        mul(csc, cs_psi, out=d01)  # c_ph s_th (c_psi, s_psi)
-        mul(sph, sc_psi, out=e01)  # s_ph (s_psi, c_psi)
+        # (one contiguous row a call: a strided or broadcast (2, N) block costs more than two rows)
+        mul(csc, cps, out=d0)  # c_ph s_th c_psi
+        mul(sph, sps, out=e0)  # s_ph s_psi
         add(d0, e0, out=d0)
+        mul(csc, sps, out=d1)  # c_ph s_th s_psi
+        mul(sph, cps, out=e1)  # s_ph c_psi
         sub(d1, e1, out=d1)
         mul(cph, cth, out=d2)
         mul(tm, d, out=acc)
@@ -179,13 +184,15 @@ class BatchPlant:
         sub(acc, rr, out=acc)
         add(acc, self.acc_dist, out=acc)
         # Exact ZYX Euler kinematics Phi' = W(Phi) Omega (PAPER-NOTES 6).
-        mul(qrr, sc_ph, out=e01)  # (q s_ph, r c_ph)
+        mul(qr, sph, out=e0)  # q s_ph
+        mul(rr_, cph, out=e1)  # r c_ph
         a = add(e0, e1, out=self._a)
         icth = _div(_ONE, cth, out=self._icth)
         mul(a, sth, out=t1)
         mul(t1, icth, out=t1)
         add(pr, t1, out=o6)
-        mul(qrr, cs_ph, out=e01)  # (q c_ph, r s_ph)
+        mul(qr, cph, out=e0)  # q c_ph
+        mul(rr_, sph, out=e1)  # r s_ph
         sub(e0, e1, out=o7)
         mul(a, icth, out=o8)
         # Rotational dynamics J Omega' = -Omega x J Omega + sum((-1)^i w_i j_r) Omega x e3 + tau_a,
@@ -193,14 +200,23 @@ class BatchPlant:
         wg = add(w1, w3, out=self._wg)
         sub(wg, w0, out=wg)
         sub(wg, w2, out=wg)
-        mul(self._kj2, rr_, out=o910)  # (k_jyz r, k_jzx r): roll and pitch rows together
-        g2 = mul(self._kg2, wg, out=self._g2)  # (k_gx wg, -k_gy wg)
-        add(o910, g2, out=o910)
-        mul(o910, qp, out=o910)  # (.. q, .. p)
-        sub(q32, q10, out=g2)  # (q4 - q2, q3 - q1)
-        mul(self._kl2, g2, out=g2)
-        add(o910, g2, out=o910)
-        add(o910, self._td01, out=o910)
+        g = self._g2[0]
+        mul(p.k_jyz, rr_, out=o9)  # roll row
+        mul(p.k_gx, wg, out=g)
+        add(o9, g, out=o9)
+        mul(o9, qr, out=o9)
+        sub(q3, q1, out=g)  # q4 - q2
+        mul(p.k_lx, g, out=g)
+        add(o9, g, out=o9)
+        add(o9, self._td0, out=o9)
+        mul(p.k_jzx, rr_, out=o10)  # pitch row
+        mul(self._neg_kgy, wg, out=g)  # a - k w == a + (-k) w exactly
+        add(o10, g, out=o10)
+        mul(o10, pr, out=o10)
+        sub(q2, q0, out=g)  # q3 - q1
+        mul(p.k_ly, g, out=g)
+        add(o10, g, out=o10)
+        add(o10, self._td1, out=o10)
         mul(p.k_jxy, pr, out=o11)
         mul(o11, qr, out=o11)
         add(q1, q3, out=t1)
