@@ -189,10 +189,24 @@ class BatchCascade:
         self._s1 = [np.empty(n) for _ in range(12)]
         self._ex1 = [np.empty(n) for _ in range(9)]  # exact-kinematics scratch of _attitude
         self._ex2 = [np.empty((2, n)) for _ in range(4)]
+        self._ex2r = [tuple(b) for b in self._ex2]
+        self._s3r = [tuple(b) for b in self._s3]
+        self._row_cache: dict = {}
         self._trig_own = np.empty((6, n))
         self._b1 = [np.empty(n, dtype=bool) for _ in range(3)]
         self._b4 = [np.empty((4, n), dtype=bool) for _ in range(3)]
         self.reset(x)
+
+    def _rows_of(self, arr: np.ndarray, rows: tuple) -> tuple:
+        """Row views of arr (a state or trig buffer: the plant's live as long as it does), made once;
+        the buffer is kept beside them, so its id stays its own."""
+        key = (id(arr), rows)
+        hit = self._row_cache.get(key)
+        if hit is None or hit[0] is not arr:
+            if len(self._row_cache) > 64:
+                self._row_cache.clear()
+            hit = self._row_cache[key] = (arr, tuple(arr[i] for i in rows))
+        return hit[1]
 
     def reset(self, x: np.ndarray) -> None:
         """Zero the estimates and start the filters at the current attitude and rotor speeds."""
@@ -308,27 +322,30 @@ class BatchCascade:
         wrap_pi(e[2], out=e[2])
         exact = self._any_exact
         if exact:
-            # Stacked (2, N) products: [q, r] * [s_ph, c_ph] and the like; every value is the float
-            # code's product, every sum keeps its order (x + y == y + x, a + (-b) == a - b exactly).
+            # One contiguous row a call (a strided (2, N) block of trig rows costs more than two rows);
+            # every value is the float code's product, every sum keeps its order (x + y == y + x,
+            # a + (-b) == a - b exactly).
             if trig is None:  # else the plant's sin / cos of this state (BatchPlant.trig): the same
                 trig = self._trig_own
                 np.sin(euler, out=trig[0:3])
                 np.cos(euler, out=trig[3:6])
-            sth, cth = trig[1], trig[4]
-            sc_ph, cs_ph = trig[0::3], trig[3::-3]  # (s_ph, c_ph), (c_ph, s_ph)
-            pr, qrr = rate[0], rate[1:3]
+            sph, sth, cph, cth = self._rows_of(trig, (0, 1, 3, 4))
+            pr, qr, rr = self._rows_of(x, (9, 10, 11))
             icth, tth, a, t1, sec2, m, b0, b1, b2 = self._ex1
-            e2, pq, qq, f2 = self._ex2
+            (e0, e1), (pq0, pq1), (qq0, qq1), (f0, f1) = self._ex2r
+            dphi = self._s3[3]
+            dph, dth, dps = self._s3r[3]
             _div(_ONE, cth, out=icth)
             _mul(sth, icth, out=tth)
-            _mul(qrr, sc_ph, out=e2)  # (q s_ph, r c_ph)
-            _add(e2[0], e2[1], out=a)
-            dphi = self._s3[3]
+            _mul(qr, sph, out=e0)
+            _mul(rr, cph, out=e1)
+            _add(e0, e1, out=a)  # q s_ph + r c_ph
             _mul(a, tth, out=t1)
-            _add(pr, t1, out=dphi[0])
-            _mul(qrr, cs_ph, out=e2)  # (q c_ph, r s_ph)
-            _sub(e2[0], e2[1], out=dphi[1])
-            _mul(a, icth, out=dphi[2])
+            _add(pr, t1, out=dph)
+            _mul(qr, cph, out=e0)
+            _mul(rr, sph, out=e1)
+            _sub(e0, e1, out=dth)  # q c_ph - r s_ph
+            _mul(a, icth, out=dps)
             if not self._all_exact:
                 np.copyto(dphi, rate, where=~p.exact)
             _sub(dphi, dref, out=de)
@@ -338,40 +355,52 @@ class BatchCascade:
         _sub(ddref, self.d2, out=v)
         _add(reach, v, out=v)
         if exact:
-            dph, dth = dphi[0], dphi[1]
+            v0, v1, v2 = self._s3r[2]
             _mul(icth, icth, out=sec2)
             # b = v - W' Omega, differentiating W(Phi) along Phi':
             # b0 = v0 - (q (c_ph t_th dph + s_ph sec2 dth) + r (-s_ph t_th dph + c_ph sec2 dth))
             # b1 = v1 + a dph
             # b2 = v2 - (q (c_ph dph + s_ph t_th dth) + r (-s_ph dph + c_ph t_th dth)) / c_th
-            _mul(cs_ph, tth, out=pq)  # (c_ph t_th, s_ph t_th)
-            _mul(sc_ph, sec2, out=qq)  # (s_ph sec2, c_ph sec2)
-            _mul(pq, dph, out=e2)
-            _mul(qq, dth, out=f2)
-            _add(e2[0], f2[0], out=f2[0])
-            _sub(f2[1], e2[1], out=f2[1])
-            _mul(qrr, f2, out=f2)
-            _add(f2[0], f2[1], out=m)
-            _sub(v[0], m, out=b0)
+            _mul(cph, tth, out=pq0)
+            _mul(sph, tth, out=pq1)
+            _mul(sph, sec2, out=qq0)
+            _mul(cph, sec2, out=qq1)
+            _mul(pq0, dph, out=e0)
+            _mul(pq1, dph, out=e1)
+            _mul(qq0, dth, out=f0)
+            _mul(qq1, dth, out=f1)
+            _add(e0, f0, out=f0)
+            _sub(f1, e1, out=f1)
+            _mul(qr, f0, out=f0)
+            _mul(rr, f1, out=f1)
+            _add(f0, f1, out=m)
+            _sub(v0, m, out=b0)
             _mul(a, dph, out=t1)
-            _add(v[1], t1, out=b1)
-            _mul(cs_ph, dph, out=e2)  # (c_ph dph, s_ph dph)
-            _mul(pq, dth, out=f2)  # (c_ph t_th dth, s_ph t_th dth)
-            _add(e2[0], f2[1], out=qq[0])
-            _sub(f2[0], e2[1], out=qq[1])
-            _mul(qrr, qq, out=qq)
-            _add(qq[0], qq[1], out=m)
+            _add(v1, t1, out=b1)
+            _mul(cph, dph, out=e0)  # c_ph dph
+            _mul(sph, dph, out=e1)  # s_ph dph
+            _mul(pq0, dth, out=f0)  # c_ph t_th dth
+            _mul(pq1, dth, out=f1)  # s_ph t_th dth
+            _add(e0, f1, out=qq0)
+            _sub(f0, e1, out=qq1)
+            _mul(qr, qq0, out=qq0)
+            _mul(rr, qq1, out=qq1)
+            _add(qq0, qq1, out=m)
             _mul(m, icth, out=m)
-            _sub(v[2], m, out=b2)
+            _sub(v2, m, out=b2)
             # Omega'_des = W^-1 b, W^-1 = [[1, 0, -s_th], [0, c_ph, s_ph c_th], [0, -s_ph, c_ph c_th]].
             dw = self._s3[1]  # de is no longer needed
+            dw0, dw1, dw2 = self._s3r[1]
             _mul(sth, b2, out=t1)
-            _sub(b0, t1, out=dw[0])
-            _mul(cs_ph, b1, out=e2)  # (c_ph b1, s_ph b1)
-            _mul(sc_ph, cth, out=f2)  # (s_ph c_th, c_ph c_th)
-            _mul(f2, b2, out=f2)
-            _add(e2[0], f2[0], out=dw[1])
-            _sub(f2[1], e2[1], out=dw[2])
+            _sub(b0, t1, out=dw0)
+            _mul(cph, b1, out=e0)  # c_ph b1
+            _mul(sph, b1, out=e1)  # s_ph b1
+            _mul(sph, cth, out=f0)  # s_ph c_th
+            _mul(cph, cth, out=f1)  # c_ph c_th
+            _mul(f0, b2, out=f0)
+            _mul(f1, b2, out=f1)
+            _add(e0, f0, out=dw1)
+            _sub(f1, e1, out=dw2)
             if not self._all_exact:
                 np.copyto(dw, v, where=~p.exact)
         else:
