@@ -221,6 +221,7 @@ class BatchCascade:
         self.z = np.zeros((4, n))
         self.thrust = np.zeros(n)  # T, N
         self.torque_d = np.zeros((3, n))  # tau_a asked of the allocation, N m
+        self._tau_rows = tuple(self.torque_d)
         self.w_d = x[12:16].copy()  # rotor speed setpoints, rad/s
         self.tau_cmd = np.zeros((4, n))  # commanded motor torques, N m
 
@@ -312,7 +313,7 @@ class BatchCascade:
         """u2 = J (v - f2), v = -gamma s - xi s^mu + Phi_d'' - d_hat - alpha e' - lambda-dot (attitude.
         attitude_law); body form Omega' = v, Euler form Omega' = W^-1 (v - W' Omega). Returns (tau_a, s2)."""
         p = self.p
-        euler, rate, rotor = x[6:9], x[9:12], x[12:16]
+        euler, rate = x[6:9], x[9:12]
         e, de, v = self._s3[0], self._s3[1], self._s3[2]
         dref, ddref = self.att_v, self.att_a
         if self._no_ff is not None:  # CTL_FF off: no filter derivatives passed on (gap 7)
@@ -407,30 +408,32 @@ class BatchCascade:
             dw = v
         s1 = self._s1
         wg, t = s1[0], s1[1]
-        _add(rotor[1], rotor[3], out=wg)
-        _sub(wg, rotor[0], out=wg)
-        _sub(wg, rotor[2], out=wg)
+        pr, qr, rr, w0, w1, w2, w3 = self._rows_of(x, (9, 10, 11, 12, 13, 14, 15))
+        _add(w1, w3, out=wg)
+        _sub(wg, w0, out=wg)
+        _sub(wg, w2, out=wg)
         _mul(p.jr, wg, out=wg)  # sum (-1)^i w_i j_r
         # tau_a = J Omega'_des - (-Omega x J Omega + wg Omega x e3)
-        pr, qr, rr = rate[0], rate[1], rate[2]
         tau = self.torque_d
+        tau0, tau1, tau2 = self._tau_rows
+        dw0, dw1, dw2 = self._s3r[1] if dw is self._s3[1] else self._s3r[2] if dw is self._s3[2] else dw
         c = s1[2]
         _mul(p.jyz, qr, out=c)
         _mul(c, rr, out=c)
         _mul(wg, qr, out=t)
         _add(c, t, out=c)
-        _mul(p.jx, dw[0], out=tau[0])
-        _sub(tau[0], c, out=tau[0])
+        _mul(p.jx, dw0, out=tau0)
+        _sub(tau0, c, out=tau0)
         _mul(p.jzx, pr, out=c)
         _mul(c, rr, out=c)
         _mul(wg, pr, out=t)
         _sub(c, t, out=c)
-        _mul(p.jy, dw[1], out=tau[1])
-        _sub(tau[1], c, out=tau[1])
+        _mul(p.jy, dw1, out=tau1)
+        _sub(tau1, c, out=tau1)
         _mul(p.jxy, pr, out=c)
         _mul(c, qr, out=c)
-        _mul(p.jz, dw[2], out=tau[2])
-        _sub(tau[2], c, out=tau[2])
+        _mul(p.jz, dw2, out=tau2)
+        _sub(tau2, c, out=tau2)
         return tau, s
 
     # Allocation ----------------------------------------------------------------------------------------
