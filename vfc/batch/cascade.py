@@ -236,10 +236,11 @@ class BatchCascade:
         _sub(x[0:3], self.pos_d, out=e)
         _sub(vel, self.vel_d, out=de)
         s, reach = self._pos(e, de)
-        kd = _mul(vel[0], vel[0], out=self._s1[1])
-        _mul(vel[1], vel[1], out=t1)
+        v0, v1, v2 = self._rows_of(x, (3, 4, 5))
+        kd = _mul(v0, v0, out=self._s1[1])
+        _mul(v1, v1, out=t1)
         _add(kd, t1, out=kd)
-        _mul(vel[2], vel[2], out=t1)
+        _mul(v2, v2, out=t1)
         _add(kd, t1, out=kd)
         np.sqrt(kd, out=kd)
         _mul(p.cdm, kd, out=kd)
@@ -248,7 +249,8 @@ class BatchCascade:
         _add(reach, self.acc_d, out=u)
         _mul(kd, vel, out=f1)
         _add(u, f1, out=u)
-        _add(u[2], p.gravity, out=u[2])
+        uz = self._s3r[2][2]
+        _add(uz, p.gravity, out=uz)
         _sub(u, self.d1, out=u)
         return u, s
 
