@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import platform
 import re
 import socket
 import subprocess
@@ -80,7 +81,9 @@ def _cpu_s(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def run(config: str, speed: str, seconds: float, sample: bool, flying: bool = True) -> dict:
+def run(
+    config: str, speed: str, seconds: float, sample: bool, flying: bool = True, links: bool = True
+) -> dict:
     gcs, api = Drain(), Drain()
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join(filter(None, (str(ROOT), env.get("PYTHONPATH"))))
@@ -96,9 +99,9 @@ def run(config: str, speed: str, seconds: float, sample: bool, flying: bool = Tr
         "--duration",
         str(seconds),
         "--gcs",
-        f"udpout:127.0.0.1:{gcs.port}",
+        f"udpout:127.0.0.1:{gcs.port}" if links else "none",
         "--api",
-        f"udpout:127.0.0.1:{api.port}",
+        f"udpout:127.0.0.1:{api.port}" if links else "none",
         "--log",
         "warning",
         *(["--scenario"] if flying else []),
@@ -148,9 +151,11 @@ def main() -> int:
     args = ap.parse_args()
     rt = run(args.config, "1", args.seconds, sample=True)
     fast = run(args.config, "max", args.seconds, sample=False)
+    bare = run(args.config, "max", args.seconds, sample=False, links=False)
     idle = run(args.config, "1", args.seconds, sample=True, flying=False)
     hb = rt["first_heartbeat_s"]
     print(f"vfc run benchmark ({args.config}, 1 kHz base tick, default telemetry on GCS + API links)")
+    print(f"  interpreter: {sys.executable} (Python {platform.python_version()})")
     print("  flying the config's scenario (--scenario: armed, OFFBOARD on its setpoint, pulse at 5 s),")
     print("  so all three control loops run every tick:")
     print(f"  start to first HEARTBEAT:   {hb:.3f} s   (target < 1.5 s; ratio {hb / 1.5:.2f})")
@@ -167,6 +172,10 @@ def main() -> int:
     print(
         f"  real-time factor, max:      {fast['rtf']:.1f}   (target >= 20; ratio {fast['rtf'] / 20:.2f}); "
         f"{fast['datagrams']} datagrams sent in {fast['wall_s']:.2f} s"
+    )
+    print(
+        f"  the same with no links:     {bare['rtf']:.1f}   (so telemetry and link polling take"
+        f" {(1 - fast['rtf'] / bare['rtf']) * 100:.0f} % of the wall time with links)"
     )
     print(
         f"  idle on the ground (disarmed, no control loops): CPU {idle['cpu_share'] * 100:.1f} % of one core,"

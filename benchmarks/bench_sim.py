@@ -10,6 +10,8 @@ Reports the best of --repeat runs (the least disturbed by other load) and the ra
 from __future__ import annotations
 
 import argparse
+import platform
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -68,6 +70,7 @@ def main() -> None:
     ctrl_us = _best(run_ctrl, args.repeat) / n * 1e6
     step_us = sim_wall / (steps + 1) * 1e6
     print(f"config {args.config}, dt {dt * 1e3:g} ms, {args.duration:g} s simulated, best of {args.repeat}")
+    print(f"interpreter {sys.executable} (Python {platform.python_version()})")
     print(
         f"full sim loop        : {sim_wall:.3f} s wall, real-time factor {args.duration / sim_wall:.1f}, "
         f"{step_us:.1f} us per tick"
