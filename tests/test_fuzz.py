@@ -12,10 +12,11 @@ from hypothesis import strategies as st
 
 from vfc import config
 from vfc.errors import ConfigError
+from vfc.flight_types import MAX_ACC_MPS2, MAX_POS_M, MAX_VEL_MPS, OffboardTarget, Result
 from vfc.mavlink import fuzz, missions, offboard, params, pymav
 from vfc.mavlink.autopilot import Autopilot
 from vfc.mavlink.convert import Geo
-from vfc.vehicle import MAX_ACC_MPS2, MAX_POS_M, MAX_VEL_MPS, OffboardTarget, Result, Vehicle
+from vfc.vehicle import Vehicle
 
 ROOT = Path(__file__).resolve().parents[1]
 CFG = config.load(ROOT / "configs" / "consistent.toml")

@@ -8,9 +8,10 @@ from pathlib import Path
 import pytest
 
 from vfc import config
+from vfc.flight_types import Landed, Mode, Motors, OffboardTarget, Result
 from vfc.scenario import Scenario
 from vfc.sim import simulate
-from vfc.vehicle import Landed, Mode, Motors, OffboardTarget, Result, Vehicle
+from vfc.vehicle import Vehicle
 
 ROOT = Path(__file__).resolve().parents[1]
 CFG = config.load(ROOT / "configs" / "consistent.toml")

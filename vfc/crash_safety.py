@@ -83,7 +83,7 @@ class RunSafety:
         """Before ap.start(): hook persistence, the tlog and signing into the vehicle and the autopilot."""
         args = self._args
         if self.store is not None:
-            from vfc.vehicle import Severity
+            from vfc.flight_types import Severity
 
             store = self.store
 

@@ -9,7 +9,6 @@ source of setpoints (take-off, Hold, missions, RTL, land, offboard, the config's
 
 from __future__ import annotations
 
-import enum
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -17,6 +16,23 @@ from dataclasses import dataclass
 from vfc.config import Config
 from vfc.control.cascade import Cascade, Gains
 from vfc.control.setpoint import Setpoint
+from vfc.flight_types import (
+    ACCEPTED,
+    MAX_ACC_MPS2,
+    MAX_POS_M,
+    MAX_VEL_MPS,
+    MAX_YAW_RAD,
+    MAX_YAW_RATE_RADS,
+    ItemKind,
+    Landed,
+    MissionItem,
+    Mode,
+    Motors,
+    OffboardTarget,
+    Reply,
+    Result,
+    Severity,
+)
 from vfc.plant.dynamics import Plant, PlantParams
 from vfc.plant.state import Disturbance, State
 
@@ -27,110 +43,14 @@ OFFBOARD_WARMUP_S = 0.0
 GROUND_Z_M = 0.2  # a setpoint at or below this height asks to stay on (or go to) the ground
 IDLE_SHARE = 0.3  # armed on the ground, the rotors idle at this share of the hover speed
 LAND_DETECT_S = 0.3  # on the ground and still this long: landed
-MAX_POS_M = 1e5  # a setpoint beyond these is absurd and ignored whole
-MAX_VEL_MPS = 50.0
-MAX_ACC_MPS2 = 50.0
-MAX_YAW_RAD = 4.0 * math.pi
-MAX_YAW_RATE_RADS = 20.0
 CRASH_TILT_RAD = math.pi / 2  # roll or pitch beyond this in flight: crashed (vfc.metrics' flip)
 YAW_RATE_NAV_RADS = 1.5  # yaw rate of the navigator's own moves (take-off, missions, RTL)
 ACC_HOR_MPS2 = 1.0  # acceleration limit of the navigator's horizontal reference
 ACC_VER_MPS2 = 1.0  # and of its vertical one
 
 
-class Mode(enum.Enum):
-    """Flight modes (PX4's names; encodings live in vfc.mavlink)."""
-
-    HOLD = "hold"
-    TAKEOFF = "takeoff"
-    MISSION = "mission"
-    RTL = "rtl"
-    LAND = "land"
-    OFFBOARD = "offboard"
-
-
-class Landed(enum.Enum):
-    ON_GROUND = "on_ground"
-    TAKEOFF = "takeoff"
-    IN_AIR = "in_air"
-    LANDING = "landing"
-
-
-class Motors(enum.Enum):
-    OFF = "off"  # disarmed: zero torque, rotors spin down and stop
-    IDLE = "idle"  # armed on the ground: a fixed idle torque, the controller waits
-    FLY = "fly"  # the cascade drives the motors
-
-
-class Result(enum.Enum):
-    ACCEPTED = "accepted"
-    DENIED = "denied"
-    TEMPORARILY_REJECTED = "temporarily_rejected"
-    UNSUPPORTED = "unsupported"
-    FAILED = "failed"
-
-
-class Severity(enum.IntEnum):
-    """Syslog levels, as MAVLink's STATUSTEXT uses them."""
-
-    EMERGENCY = 0
-    CRITICAL = 2
-    ERROR = 3
-    WARNING = 4
-    NOTICE = 5
-    INFO = 6
-
-
-@dataclass(frozen=True, slots=True)
-class Reply:
-    """What a command did: the result and, for a refusal, why (one line for a STATUSTEXT)."""
-
-    result: Result
-    text: str = ""
-
-    @property
-    def ok(self) -> bool:
-        return self.result is Result.ACCEPTED
-
-
-ACCEPTED = Reply(Result.ACCEPTED)
-
-
 def _deny(text: str) -> Reply:
     return Reply(Result.DENIED, text)
-
-
-@dataclass(frozen=True, slots=True)
-class OffboardTarget:
-    """One offboard setpoint; None marks a field the sender does not control (world ENU, SI)."""
-
-    pos_enu_m: tuple[float, float, float] | None = None
-    vel_enu_mps: tuple[float, float, float] | None = None
-    acc_enu_mps2: tuple[float, float, float] | None = None
-    yaw_rad: float | None = None  # ENU yaw (from east, CCW)
-    yaw_rate_rads: float | None = None  # about world z (up)
-
-
-class ItemKind(enum.Enum):
-    WAYPOINT = "waypoint"
-    TAKEOFF = "takeoff"
-    LAND = "land"
-    RTL = "rtl"
-    SPEED = "speed"
-
-
-@dataclass(frozen=True, slots=True)
-class MissionItem:
-    """One mission item the vehicle flies (world ENU, height above home); None: where the vehicle is."""
-
-    seq: int  # index in the uploaded mission (reported when reached)
-    kind: ItemKind
-    xy_enu_m: tuple[float, float] | None = None
-    z_m: float | None = None
-    hold_s: float = 0.0  # wait at a waypoint, s
-    accept_m: float = 0.0  # acceptance radius, m (0: NAV_ACC_RAD)
-    yaw_rad: float | None = None
-    speed_mps: float | None = None  # SPEED items
 
 
 @dataclass(frozen=True, slots=True)

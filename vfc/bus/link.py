@@ -17,9 +17,10 @@ from vfc import config
 from vfc.bus import schema
 from vfc.bus.zenoh_backend import ActionCmd, BusConfig, DisturbCmd, ParamRequest, SetpointCmd, ZenohBus
 from vfc.errors import VfcError
+from vfc.flight_types import Landed, Mode, OffboardTarget, Reply, Result
 from vfc.runtime.live import POLL_S
 from vfc.runtime.loop import Task
-from vfc.vehicle import Landed, Mode, OffboardTarget, Reply, Result, Vehicle
+from vfc.vehicle import Vehicle
 
 SetParam = Callable[[str, Any], Reply]
 

@@ -14,13 +14,14 @@ import time
 from typing import Any
 
 from vfc.errors import VfcError
+from vfc.flight_types import Severity
 from vfc.mavlink import commands, offboard, pymav
 from vfc.mavlink.convert import Geo
 from vfc.mavlink.links import Channel, open_link
 from vfc.mavlink.missions import MissionService
 from vfc.mavlink.params import ParamService
 from vfc.mavlink.streams import Scheduler, Telemetry
-from vfc.vehicle import Severity, Vehicle
+from vfc.vehicle import Vehicle
 
 log = logging.getLogger("vfc.mavlink")
 MAV_TYPE_GCS = 6

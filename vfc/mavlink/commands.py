@@ -16,8 +16,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from vfc.flight_types import Mode, Reply, Result
 from vfc.mavlink.convert import mode_from_px4, yaw_ned_to_enu
-from vfc.vehicle import Mode, Reply, Result
 
 # An accepted command repeated by its sender within this (sim) time of its last copy is a resend.
 DEDUP_S = 0.75

@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 import struct
 
-from vfc.vehicle import Landed, Mode
+from vfc.flight_types import Landed, Mode
 
 EARTH_R_M = 6378137.0
 HALF_PI = 0.5 * math.pi

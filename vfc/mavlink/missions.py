@@ -12,8 +12,8 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from vfc.flight_types import ItemKind, MissionItem
 from vfc.mavlink.convert import Geo, yaw_ned_to_enu
-from vfc.vehicle import ItemKind, MissionItem
 
 RETRY_S = 0.25
 RETRIES = 5

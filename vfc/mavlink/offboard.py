@@ -11,8 +11,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from vfc.flight_types import MAX_YAW_RAD, OffboardTarget
 from vfc.mavlink.convert import Geo, vec_ned_to_enu, yaw_enu_to_ned, yaw_ned_to_enu
-from vfc.vehicle import MAX_YAW_RAD, OffboardTarget
 
 POS, VEL, ACC, YAW, YAW_RATE = 0x7, 0x38, 0x1C0, 0x400, 0x800
 LOCAL_NED, LOCAL_OFFSET_NED, BODY_NED, BODY_OFFSET_NED = 1, 7, 8, 9

@@ -9,8 +9,9 @@ import math
 from collections.abc import Callable
 from typing import Any
 
+from vfc.flight_types import Mode, Motors
 from vfc.mavlink.convert import LANDED_STATE, Geo, euler_ned, px4_custom_mode, quaternion, yaw_enu_to_ned
-from vfc.vehicle import Mode, Motors, Vehicle
+from vfc.vehicle import Vehicle
 
 BATTERY_V = 16.2  # the simulated battery is ideal: full and at this voltage
 SENSORS = (
