@@ -98,16 +98,13 @@ def test_array_frames_match_for_any_values(us: int, vals: list[float], seq: int)
     assert encoder(type(msg)).frame(msg, seq, 1, 1) == _reference(msg, seq)
 
 
+i32 = st.integers(-(2**31), 2**31 - 1)
+
+
 @settings(max_examples=200, deadline=None)
-@given(
-    st.integers(0, 2**32 - 1),
-    st.integers(-(2**31), 2**31 - 1),
-    st.integers(-(2**31), 2**31 - 1),
-    st.integers(-(2**15), 2**15 - 1),
-    st.integers(0, 35999),
-)
-def test_integer_frames_match_for_any_values(ms: int, lat: int, alt: int, vx: int, hdg: int) -> None:
-    msg = D.MAVLink_global_position_int_message(ms, lat, -lat, alt, alt // 2, vx, -vx, 0, hdg)
+@given(st.integers(0, 2**32 - 1), i32, i32, i32, st.integers(-(2**15), 2**15 - 1), st.integers(0, 35999))
+def test_integer_frames_match_for_any_values(ms: int, lat: int, lon: int, alt: int, v: int, hdg: int) -> None:
+    msg = D.MAVLink_global_position_int_message(ms, lat, lon, alt, alt // 2, v, -v // 2, 0, hdg)
     assert encoder(type(msg)).frame(msg, 9, 1, 1) == _reference(msg, 9)
 
 
