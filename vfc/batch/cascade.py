@@ -11,6 +11,9 @@ import math
 
 import numpy as np
 
+from vfc.batch._np import clip as _clip
+from vfc.batch._np import copyto as _copyto
+from vfc.batch._np import nnz as _nnz
 from vfc.batch.params import BatchParams, LambdaArrays
 
 _mul = np.multiply
@@ -18,43 +21,39 @@ _add = np.add
 _sub = np.subtract
 _div = np.divide
 _where = np.where
-_nnz = np.count_nonzero  # a truth test of a mask at a third of ndarray.any()'s cost
 _PI = np.array(math.pi)  # constants as 0-d float64 arrays: the Python float's value, no conversion per call
 _TWO_PI = 2.0 * math.pi
 _TWO_PI_0D = np.array(_TWO_PI)
 _ZERO = np.array(0.0)
 _ONE = np.array(1.0)
 _NEG_ONE = np.array(-1.0)
-# numpy's clip ufunc itself (np.clip wraps it in three Python layers); the same loop.
-_clip = getattr(getattr(np, "_core", None), "umath", None)
-_clip = getattr(_clip, "clip", None) or (lambda a, lo, hi, out: np.clip(a, lo, hi, out=out))
 
 
 def wrap_pi(a: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     """Angle wrapped to [-pi, pi): (a + pi) mod 2 pi - pi, as filters.wrap_pi. When every a + pi is
     already in [0, 2 pi) the remainder is that value exactly (fmod), so it is skipped."""
-    out = _add(a, _PI, out=out)
+    out = _add(a, _PI, out)
     lo, hi = np.minimum.reduce(out, axis=None), np.maximum.reduce(out, axis=None)
     if not (lo >= 0.0 and hi < _TWO_PI):  # NaN goes to the remainder too
-        np.remainder(out, _TWO_PI_0D, out=out)
-    return _sub(out, _PI, out=out)
+        np.remainder(out, _TWO_PI_0D, out)
+    return _sub(out, _PI, out)
 
 
 def sig(x: np.ndarray, p: np.ndarray, out: np.ndarray) -> np.ndarray:
     """sign(x) |x|^p, the real odd root (nftsm.sig, PAPER-NOTES 2): x^p if x >= 0 else -((-x)^p)."""
-    np.abs(x, out=out)
-    np.power(out, p, out=out)
+    np.abs(x, out)
+    np.power(out, p, out)
     np.negative(out, out=out, where=x < _ZERO)
     return out
 
 
 def sat_unit(x: np.ndarray, width: np.ndarray, out: np.ndarray, mixed: bool) -> np.ndarray:
     """sgn(x) where width == 0, else the boundary layer sat(x / width) (nftsm.sat_unit, PAPER-NOTES 13)."""
-    np.sign(x, out=out)
+    np.sign(x, out)
     if mixed:
         y = _div(x, width)
         _clip(y, _NEG_ONE, _ONE, y)
-        np.copyto(out, y, where=width > 0.0)
+        _copyto(out, y, where=width > 0.0)
     return out
 
 
@@ -79,47 +78,47 @@ class _NFTSM:
         """Returns (s, v) for errors e, e' of shape (3, N)."""
         lam = self.lam
         a, big, lv, sl, t = self.a, self.big, self.lv, self.sl, self.t
-        np.abs(e, out=a)
-        np.greater_equal(a, lam.es, out=big)
+        np.abs(e, a)
+        np.greater_equal(a, lam.es, big)
         nbig = _nnz(big)
         if nbig != big.size:
             # |e| < e_s: lambda = (k1 + k2 |e|) e, slope k1 + 2 k2 |e| (not needed when no |e| is below).
-            _mul(lam.k2, a, out=lv)
-            _add(lam.k1, lv, out=lv)
-            _mul(lv, e, out=lv)
-            _mul(lam.k2x2, a, out=sl)
-            _add(lam.k1, sl, out=sl)
+            _mul(lam.k2, a, lv)
+            _add(lam.k1, lv, lv)
+            _mul(lv, e, lv)
+            _mul(lam.k2x2, a, sl)
+            _add(lam.k1, sl, sl)
         if nbig:
             # |e| >= e_s: pe = beta |e|^p, lambda = sign(e) pe, slope p pe / |e|; pow only where needed.
             if nbig == big.size:
-                np.power(a, lam.p, out=t)
-                _mul(lam.beta, t, out=t)
-                _mul(lam.p, t, out=sl)
-                _div(sl, a, out=sl)
-                np.copysign(t, e, out=lv)
+                np.power(a, lam.p, t)
+                _mul(lam.beta, t, t)
+                _mul(lam.p, t, sl)
+                _div(sl, a, sl)
+                np.copysign(t, e, lv)
             else:
                 idx = np.flatnonzero(big)
                 ab = a.take(idx)
                 pb = lam.p.take(idx)
                 pe = np.power(ab, pb)
-                _mul(lam.beta.take(idx), pe, out=pe)
+                _mul(lam.beta.take(idx), pe, pe)
                 sl.put(idx, _div(_mul(pb, pe), ab))
-                lv.put(idx, np.copysign(pe, e.take(idx), out=pe))
+                lv.put(idx, np.copysign(pe, e.take(idx), pe))
         s = self.s
-        _mul(self.alpha, e, out=s)
-        _add(de, s, out=s)
-        _add(s, lv, out=s)
+        _mul(self.alpha, e, s)
+        _add(de, s, s)
+        _add(s, lv, s)
         # v = -gamma s -+ xi |s|^mu - (alpha + slope) e'
         r = self.reach
-        _mul(self.neg_gamma, s, out=r)
-        np.abs(s, out=t)
-        np.power(t, self.mu, out=t)
-        _mul(self.xi, t, out=t)
-        np.copysign(t, s, out=t)
-        _sub(r, t, out=r)
-        _add(self.alpha, sl, out=sl)
-        _mul(sl, de, out=sl)
-        _sub(r, sl, out=r)
+        _mul(self.neg_gamma, s, r)
+        np.abs(s, t)
+        np.power(t, self.mu, t)
+        _mul(self.xi, t, t)
+        np.copysign(t, s, t)
+        _sub(r, t, r)
+        _add(self.alpha, sl, sl)
+        _mul(sl, de, sl)
+        _sub(r, sl, r)
         return s, r
 
 
@@ -233,25 +232,25 @@ class BatchCascade:
         e, de, u = self._s3[0], self._s3[1], self._s3[2]
         t1 = self._s1[0]
         vel = x[3:6]
-        _sub(x[0:3], self.pos_d, out=e)
-        _sub(vel, self.vel_d, out=de)
+        _sub(x[0:3], self.pos_d, e)
+        _sub(vel, self.vel_d, de)
         s, reach = self._pos(e, de)
         v0, v1, v2 = self._rows_of(x, (3, 4, 5))
-        kd = _mul(v0, v0, out=self._s1[1])
-        _mul(v1, v1, out=t1)
-        _add(kd, t1, out=kd)
-        _mul(v2, v2, out=t1)
-        _add(kd, t1, out=kd)
-        np.sqrt(kd, out=kd)
-        _mul(p.cdm, kd, out=kd)
+        kd = _mul(v0, v0, self._s1[1])
+        _mul(v1, v1, t1)
+        _add(kd, t1, kd)
+        _mul(v2, v2, t1)
+        _add(kd, t1, kd)
+        np.sqrt(kd, kd)
+        _mul(p.cdm, kd, kd)
         # u1 = v + P_d'' + kd V (+ g on z) - d_hat
         f1 = self._s3[3]
-        _add(reach, self.acc_d, out=u)
-        _mul(kd, vel, out=f1)
-        _add(u, f1, out=u)
+        _add(reach, self.acc_d, u)
+        _mul(kd, vel, f1)
+        _add(u, f1, u)
         uz = self._s3r[2][2]
-        _add(uz, p.gravity, out=uz)
-        _sub(u, self.d1, out=u)
+        _add(uz, p.gravity, uz)
+        _sub(u, self.d1, u)
         return u, s
 
     def _invert_thrust(self, u1: np.ndarray):
@@ -263,51 +262,51 @@ class BatchCascade:
             ux, uy, uz = self._u1_rows
         else:
             ux, uy, uz = s1[2], s1[3], s1[4]
-            np.copyto(ux, u1[0])
-            np.copyto(uy, u1[1])
-            np.copyto(uz, u1[2])
+            _copyto(ux, u1[0])
+            _copyto(uy, u1[1])
+            _copyto(uz, u1[2])
         limited, cond = self._b1[0], self._b1[1]
-        np.less(uz, p.az_min, out=limited)
+        np.less(uz, p.az_min, limited)
         if _nnz(limited):
-            np.copyto(uz, p.az_min, where=limited)
+            _copyto(uz, p.az_min, where=limited)
         h, hmax, k, norm, t = s1[5], s1[6], s1[7], s1[8], s1[9]
-        _mul(ux, ux, out=h)
-        _mul(uy, uy, out=t)
-        _add(h, t, out=h)
-        np.sqrt(h, out=h)
-        _mul(uz, p.tan_tilt, out=hmax)
-        np.greater(h, hmax, out=cond)
+        _mul(ux, ux, h)
+        _mul(uy, uy, t)
+        _add(h, t, h)
+        np.sqrt(h, h)
+        _mul(uz, p.tan_tilt, hmax)
+        np.greater(h, hmax, cond)
         if _nnz(cond):
-            _div(hmax, h, out=k)
+            _div(hmax, h, k)
             np.multiply(ux, k, out=ux, where=cond)
             np.multiply(uy, k, out=uy, where=cond)
-            np.copyto(h, hmax, where=cond)
-            np.logical_or(limited, cond, out=limited)
-        _mul(h, h, out=norm)
-        _mul(uz, uz, out=t)
-        _add(norm, t, out=norm)
-        np.sqrt(norm, out=norm)
-        np.greater(norm, p.acc_max, out=cond)
+            _copyto(h, hmax, where=cond)
+            np.logical_or(limited, cond, limited)
+        _mul(h, h, norm)
+        _mul(uz, uz, t)
+        _add(norm, t, norm)
+        np.sqrt(norm, norm)
+        np.greater(norm, p.acc_max, cond)
         if _nnz(cond):
-            _div(p.acc_max, norm, out=k)
+            _div(p.acc_max, norm, k)
             np.multiply(ux, k, out=ux, where=cond)
             np.multiply(uy, k, out=uy, where=cond)
             np.multiply(uz, k, out=uz, where=cond)
-            np.copyto(norm, p.acc_max, where=cond)
-            np.logical_or(limited, cond, out=limited)
+            _copyto(norm, p.acc_max, where=cond)
+            np.logical_or(limited, cond, limited)
         # roll_d = asin(max(-1, min(1, (ux s_psi - uy c_psi) / norm))), pitch_d = atan2(.., uz).
         roll, pitch = self._rp_rows  # the command filter's target rows
-        _mul(ux, self.sps, out=roll)
-        _mul(uy, self.cps, out=t)
-        _sub(roll, t, out=roll)
-        _div(roll, norm, out=roll)
+        _mul(ux, self.sps, roll)
+        _mul(uy, self.cps, t)
+        _sub(roll, t, roll)
+        _div(roll, norm, roll)
         _clip(roll, _NEG_ONE, _ONE, roll)  # 1 if > 1, -1 if < -1, NaN kept: the float code's clamp
-        np.arcsin(roll, out=roll)
-        _mul(ux, self.cps, out=pitch)
-        _mul(uy, self.sps, out=t)
-        _add(pitch, t, out=pitch)
-        np.arctan2(pitch, uz, out=pitch)
-        _mul(p.mass, norm, out=self.thrust)
+        np.arcsin(roll, roll)
+        _mul(ux, self.cps, pitch)
+        _mul(uy, self.sps, t)
+        _add(pitch, t, pitch)
+        np.arctan2(pitch, uz, pitch)
+        _mul(p.mass, norm, self.thrust)
         return roll, pitch, limited
 
     # Attitude loop -------------------------------------------------------------------------------------
@@ -321,7 +320,7 @@ class BatchCascade:
         if self._no_ff is not None:  # CTL_FF off: no filter derivatives passed on (gap 7)
             dref = np.where(self._no_ff, 0.0, dref)
             ddref = np.where(self._no_ff, 0.0, ddref)
-        _sub(euler, self.att_x, out=e)
+        _sub(euler, self.att_x, e)
         wrap_pi(e[2], out=e[2])
         exact = self._any_exact
         if exact:
@@ -330,112 +329,112 @@ class BatchCascade:
             # a + (-b) == a - b exactly).
             if trig is None:  # else the plant's sin / cos of this state (BatchPlant.trig): the same
                 trig = self._trig_own
-                np.sin(euler, out=trig[0:3])
-                np.cos(euler, out=trig[3:6])
+                np.sin(euler, trig[0:3])
+                np.cos(euler, trig[3:6])
             sph, sth, cph, cth = self._rows_of(trig, (0, 1, 3, 4))
             pr, qr, rr = self._rows_of(x, (9, 10, 11))
             icth, tth, a, t1, sec2, m, b0, b1, b2 = self._ex1
             (e0, e1), (pq0, pq1), (qq0, qq1), (f0, f1) = self._ex2r
             dphi = self._s3[3]
             dph, dth, dps = self._s3r[3]
-            _div(_ONE, cth, out=icth)
-            _mul(sth, icth, out=tth)
-            _mul(qr, sph, out=e0)
-            _mul(rr, cph, out=e1)
-            _add(e0, e1, out=a)  # q s_ph + r c_ph
-            _mul(a, tth, out=t1)
-            _add(pr, t1, out=dph)
-            _mul(qr, cph, out=e0)
-            _mul(rr, sph, out=e1)
-            _sub(e0, e1, out=dth)  # q c_ph - r s_ph
-            _mul(a, icth, out=dps)
+            _div(_ONE, cth, icth)
+            _mul(sth, icth, tth)
+            _mul(qr, sph, e0)
+            _mul(rr, cph, e1)
+            _add(e0, e1, a)  # q s_ph + r c_ph
+            _mul(a, tth, t1)
+            _add(pr, t1, dph)
+            _mul(qr, cph, e0)
+            _mul(rr, sph, e1)
+            _sub(e0, e1, dth)  # q c_ph - r s_ph
+            _mul(a, icth, dps)
             if not self._all_exact:
-                np.copyto(dphi, rate, where=~p.exact)
-            _sub(dphi, dref, out=de)
+                _copyto(dphi, rate, where=~p.exact)
+            _sub(dphi, dref, de)
         else:
-            _sub(rate, dref, out=de)
+            _sub(rate, dref, de)
         s, reach = self._att(e, de)
-        _sub(ddref, self.d2, out=v)
-        _add(reach, v, out=v)
+        _sub(ddref, self.d2, v)
+        _add(reach, v, v)
         if exact:
             v0, v1, v2 = self._s3r[2]
-            _mul(icth, icth, out=sec2)
+            _mul(icth, icth, sec2)
             # b = v - W' Omega, differentiating W(Phi) along Phi':
             # b0 = v0 - (q (c_ph t_th dph + s_ph sec2 dth) + r (-s_ph t_th dph + c_ph sec2 dth))
             # b1 = v1 + a dph
             # b2 = v2 - (q (c_ph dph + s_ph t_th dth) + r (-s_ph dph + c_ph t_th dth)) / c_th
-            _mul(cph, tth, out=pq0)
-            _mul(sph, tth, out=pq1)
-            _mul(sph, sec2, out=qq0)
-            _mul(cph, sec2, out=qq1)
-            _mul(pq0, dph, out=e0)
-            _mul(pq1, dph, out=e1)
-            _mul(qq0, dth, out=f0)
-            _mul(qq1, dth, out=f1)
-            _add(e0, f0, out=f0)
-            _sub(f1, e1, out=f1)
-            _mul(qr, f0, out=f0)
-            _mul(rr, f1, out=f1)
-            _add(f0, f1, out=m)
-            _sub(v0, m, out=b0)
-            _mul(a, dph, out=t1)
-            _add(v1, t1, out=b1)
-            _mul(cph, dph, out=e0)  # c_ph dph
-            _mul(sph, dph, out=e1)  # s_ph dph
-            _mul(pq0, dth, out=f0)  # c_ph t_th dth
-            _mul(pq1, dth, out=f1)  # s_ph t_th dth
-            _add(e0, f1, out=qq0)
-            _sub(f0, e1, out=qq1)
-            _mul(qr, qq0, out=qq0)
-            _mul(rr, qq1, out=qq1)
-            _add(qq0, qq1, out=m)
-            _mul(m, icth, out=m)
-            _sub(v2, m, out=b2)
+            _mul(cph, tth, pq0)
+            _mul(sph, tth, pq1)
+            _mul(sph, sec2, qq0)
+            _mul(cph, sec2, qq1)
+            _mul(pq0, dph, e0)
+            _mul(pq1, dph, e1)
+            _mul(qq0, dth, f0)
+            _mul(qq1, dth, f1)
+            _add(e0, f0, f0)
+            _sub(f1, e1, f1)
+            _mul(qr, f0, f0)
+            _mul(rr, f1, f1)
+            _add(f0, f1, m)
+            _sub(v0, m, b0)
+            _mul(a, dph, t1)
+            _add(v1, t1, b1)
+            _mul(cph, dph, e0)  # c_ph dph
+            _mul(sph, dph, e1)  # s_ph dph
+            _mul(pq0, dth, f0)  # c_ph t_th dth
+            _mul(pq1, dth, f1)  # s_ph t_th dth
+            _add(e0, f1, qq0)
+            _sub(f0, e1, qq1)
+            _mul(qr, qq0, qq0)
+            _mul(rr, qq1, qq1)
+            _add(qq0, qq1, m)
+            _mul(m, icth, m)
+            _sub(v2, m, b2)
             # Omega'_des = W^-1 b, W^-1 = [[1, 0, -s_th], [0, c_ph, s_ph c_th], [0, -s_ph, c_ph c_th]].
             dw = self._s3[1]  # de is no longer needed
             dw0, dw1, dw2 = self._s3r[1]
-            _mul(sth, b2, out=t1)
-            _sub(b0, t1, out=dw0)
-            _mul(cph, b1, out=e0)  # c_ph b1
-            _mul(sph, b1, out=e1)  # s_ph b1
-            _mul(sph, cth, out=f0)  # s_ph c_th
-            _mul(cph, cth, out=f1)  # c_ph c_th
-            _mul(f0, b2, out=f0)
-            _mul(f1, b2, out=f1)
-            _add(e0, f0, out=dw1)
-            _sub(f1, e1, out=dw2)
+            _mul(sth, b2, t1)
+            _sub(b0, t1, dw0)
+            _mul(cph, b1, e0)  # c_ph b1
+            _mul(sph, b1, e1)  # s_ph b1
+            _mul(sph, cth, f0)  # s_ph c_th
+            _mul(cph, cth, f1)  # c_ph c_th
+            _mul(f0, b2, f0)
+            _mul(f1, b2, f1)
+            _add(e0, f0, dw1)
+            _sub(f1, e1, dw2)
             if not self._all_exact:
-                np.copyto(dw, v, where=~p.exact)
+                _copyto(dw, v, where=~p.exact)
         else:
             dw = v
         s1 = self._s1
         wg, t = s1[0], s1[1]
         pr, qr, rr, w0, w1, w2, w3 = self._rows_of(x, (9, 10, 11, 12, 13, 14, 15))
-        _add(w1, w3, out=wg)
-        _sub(wg, w0, out=wg)
-        _sub(wg, w2, out=wg)
-        _mul(p.jr, wg, out=wg)  # sum (-1)^i w_i j_r
+        _add(w1, w3, wg)
+        _sub(wg, w0, wg)
+        _sub(wg, w2, wg)
+        _mul(p.jr, wg, wg)  # sum (-1)^i w_i j_r
         # tau_a = J Omega'_des - (-Omega x J Omega + wg Omega x e3)
         tau = self.torque_d
         tau0, tau1, tau2 = self._tau_rows
         dw0, dw1, dw2 = self._s3r[1] if dw is self._s3[1] else self._s3r[2] if dw is self._s3[2] else dw
         c = s1[2]
-        _mul(p.jyz, qr, out=c)
-        _mul(c, rr, out=c)
-        _mul(wg, qr, out=t)
-        _add(c, t, out=c)
-        _mul(p.jx, dw0, out=tau0)
-        _sub(tau0, c, out=tau0)
-        _mul(p.jzx, pr, out=c)
-        _mul(c, rr, out=c)
-        _mul(wg, pr, out=t)
-        _sub(c, t, out=c)
-        _mul(p.jy, dw1, out=tau1)
-        _sub(tau1, c, out=tau1)
-        _mul(p.jxy, pr, out=c)
-        _mul(c, qr, out=c)
-        _mul(p.jz, dw2, out=tau2)
-        _sub(tau2, c, out=tau2)
+        _mul(p.jyz, qr, c)
+        _mul(c, rr, c)
+        _mul(wg, qr, t)
+        _add(c, t, c)
+        _mul(p.jx, dw0, tau0)
+        _sub(tau0, c, tau0)
+        _mul(p.jzx, pr, c)
+        _mul(c, rr, c)
+        _mul(wg, pr, t)
+        _sub(c, t, c)
+        _mul(p.jy, dw1, tau1)
+        _sub(tau1, c, tau1)
+        _mul(p.jxy, pr, c)
+        _mul(c, qr, c)
+        _mul(p.jz, dw2, tau2)
+        _sub(tau2, c, tau2)
         return tau, s
 
     # Allocation ----------------------------------------------------------------------------------------
@@ -446,76 +445,76 @@ class BatchCascade:
         s1, s4 = self._s1, self._s4
         top = p.wsq_max
         c, r, pp, y = s1[0], s1[1], s1[2], s1[3]
-        _mul(thrust, p.inv_4b, out=c)
-        _mul(tau_a[0], p.inv_2lb, out=r)
-        _mul(tau_a[1], p.inv_2lb, out=pp)
-        _mul(tau_a[2], p.inv_4km, out=y)
+        _mul(thrust, p.inv_4b, c)
+        _mul(tau_a[0], p.inv_2lb, r)
+        _mul(tau_a[1], p.inv_2lb, pp)
+        _mul(tau_a[2], p.inv_4km, y)
         rp, yw, q = s4[0], s4[1], self.w_d
-        np.negative(pp, out=rp[0])
-        np.negative(r, out=rp[1])
-        np.copyto(rp[2], pp)
-        np.copyto(rp[3], r)
-        np.negative(y, out=yw[0])
-        np.copyto(yw[1], y)
-        np.copyto(yw[2], yw[0])
-        np.copyto(yw[3], y)
-        _add(c, rp, out=q)
-        _add(q, yw, out=q)
+        np.negative(pp, rp[0])
+        np.negative(r, rp[1])
+        _copyto(rp[2], pp)
+        _copyto(rp[3], r)
+        np.negative(y, yw[0])
+        _copyto(yw[1], y)
+        _copyto(yw[2], yw[0])
+        _copyto(yw[3], y)
+        _add(c, rp, q)
+        _add(q, yw, q)
         qmin = np.minimum.reduce(q, axis=0, out=s1[4])
         qmax = np.maximum.reduce(q, axis=0, out=s1[5])
-        fits = np.greater_equal(qmin, _ZERO, out=self._b1[0])
-        np.logical_and(fits, np.less_equal(qmax, top, out=self._b1[1]), out=fits)
+        fits = np.greater_equal(qmin, _ZERO, self._b1[0])
+        np.logical_and(fits, np.less_equal(qmax, top, self._b1[1]), fits)
         if self._any_clip:  # CTL_ALLOC clip: each w_i^2 of the exact inverse clipped to [0, w_max^2]
             clipped = np.where(q < 0.0, 0.0, q)
             clipped = np.where(clipped > top, top, clipped)
-            np.copyto(q, clipped, where=p.alloc_clip)
+            _copyto(q, clipped, where=p.alloc_clip)
             fits = fits | p.alloc_clip
         if _nnz(fits) != fits.size:
             # min(rp), max(rp) as Python's min/max: the first extreme in rotor order.
             lo, hi = s1[4], s1[5]
-            np.copyto(lo, rp[0])
-            np.copyto(hi, rp[0])
+            _copyto(lo, rp[0])
+            _copyto(hi, rp[0])
             for i in (1, 2, 3):
-                np.copyto(lo, rp[i], where=rp[i] < lo)
-                np.copyto(hi, rp[i], where=rp[i] > hi)
-            span = _sub(hi, lo, out=s1[6])
-            scale = np.greater(span, top, out=self._b1[1])
+                _copyto(lo, rp[i], where=rp[i] < lo)
+                _copyto(hi, rp[i], where=rp[i] > hi)
+            span = _sub(hi, lo, s1[6])
+            scale = np.greater(span, top, self._b1[1])
             if _nnz(scale):  # roll/pitch alone do not fit: scale them, no yaw
-                k = _div(top, span, out=s1[7])
+                k = _div(top, span, s1[7])
                 np.multiply(rp, k, out=rp, where=scale)
                 np.multiply(lo, k, out=lo, where=scale)
                 np.multiply(hi, k, out=hi, where=scale)
-                np.copyto(yw, 0.0, where=scale)
+                _copyto(yw, 0.0, where=scale)
             # c = min(max(c, -lo), top - hi): the collective moved as little as keeps roll/pitch whole.
-            neg_lo = np.negative(lo, out=s1[6])
-            np.copyto(c, neg_lo, where=neg_lo > c)
-            th = _sub(top, hi, out=s1[7])
-            np.copyto(c, th, where=th < c)
+            neg_lo = np.negative(lo, s1[6])
+            _copyto(c, neg_lo, where=neg_lo > c)
+            th = _sub(top, hi, s1[7])
+            _copyto(c, th, where=th < c)
             ky = s1[8]
             ky.fill(1.0)
             base, v = s4[2], s4[3]
-            _add(c, rp, out=base)
-            _add(base, yw, out=v)
+            _add(c, rp, base)
+            _add(base, yw, v)
             cand = s4[4]
-            m_hi = np.logical_and(yw > 0.0, v > top, out=self._b4[0])
-            m_lo = np.logical_and(yw < 0.0, v < 0.0, out=self._b4[1])
+            m_hi = np.logical_and(yw > 0.0, v > top, self._b4[0])
+            m_lo = np.logical_and(yw < 0.0, v < 0.0, self._b4[1])
             with np.errstate(all="ignore"):
-                _sub(top, base, out=cand)
-                _div(cand, yw, out=cand)
-                np.negative(base, out=v)
-                _div(v, yw, out=v)
-            np.copyto(cand, v, where=m_lo)
-            np.logical_or(m_hi, m_lo, out=m_hi)
+                _sub(top, base, cand)
+                _div(cand, yw, cand)
+                np.negative(base, v)
+                _div(v, yw, v)
+            _copyto(cand, v, where=m_lo)
+            np.logical_or(m_hi, m_lo, m_hi)
             for i in range(4):  # ky = min(ky, candidate) in rotor order, as the float loop
-                np.copyto(ky, cand[i], where=m_hi[i] & (cand[i] < ky))
-            np.copyto(ky, 0.0, where=ky < 0.0)
+                _copyto(ky, cand[i], where=m_hi[i] & (cand[i] < ky))
+            _copyto(ky, 0.0, where=ky < 0.0)
             out = s4[5]
-            _mul(ky, yw, out=out)
-            _add(base, out, out=out)
-            np.copyto(out, 0.0, where=out < 0.0)
-            np.copyto(out, np.broadcast_to(top, out.shape), where=top < out)
-            np.copyto(q, out, where=~fits)
-        np.sqrt(q, out=q)
+            _mul(ky, yw, out)
+            _add(base, out, out)
+            _copyto(out, 0.0, where=out < 0.0)
+            _copyto(out, np.broadcast_to(top, out.shape), where=top < out)
+            _copyto(q, out, where=~fits)
+        np.sqrt(q, q)
         return q
 
     # Rotor loop ----------------------------------------------------------------------------------------
@@ -529,68 +528,68 @@ class BatchCascade:
         wf = self.w_f
         d, e, s, gam, c, t, tau = s4[0], s4[1], s4[2], s4[3], s4[4], s4[5], self.tau_cmd
         # first_order: d = (target - x) / tau; x += (target - x) (1 - exp(-dt / tau)).
-        _sub(w_d, wf, out=t)
-        _div(t, p.rotor_tau, out=d)
-        _mul(t, p.rotor_k, out=t)
-        _add(wf, t, out=wf)
+        _sub(w_d, wf, t)
+        _div(t, p.rotor_tau, d)
+        _mul(t, p.rotor_k, t)
+        _add(wf, t, wf)
         if self._no_ff is not None:
-            np.copyto(d, 0.0, where=self._no_ff)
-        _sub(w, wf, out=e)
-        _mul(p.kappa, self.integ, out=s)
-        _add(e, s, out=s)
-        _mul(p.km, w, out=gam)
-        _add(gam, p.cv, out=gam)
-        np.negative(gam, out=gam)
-        _mul(gam, w, out=gam)
-        _div(gam, p.jr, out=gam)
-        _sub(gam, d, out=gam)
-        _mul(p.kappa, e, out=t)
-        _add(gam, t, out=gam)
+            _copyto(d, 0.0, where=self._no_ff)
+        _sub(w, wf, e)
+        _mul(p.kappa, self.integ, s)
+        _add(e, s, s)
+        _mul(p.km, w, gam)
+        _add(gam, p.cv, gam)
+        np.negative(gam, gam)
+        _mul(gam, w, gam)
+        _div(gam, p.jr, gam)
+        _sub(gam, d, gam)
+        _mul(p.kappa, e, t)
+        _add(gam, t, gam)
         mixed = self._mixed_blayer
-        _sub(s, self.z, out=t)
+        _sub(s, self.z, t)
         sat_unit(t, p.blayer, c, mixed)
-        _mul(p.c_gain, c, out=c)
-        np.negative(gam, out=tau)
-        _sub(tau, c, out=tau)
+        _mul(p.c_gain, c, c)
+        np.negative(gam, tau)
+        _sub(tau, c, tau)
         sat_unit(s, p.blayer, t, mixed)
-        _mul(p.eps, t, out=t)
-        _sub(tau, t, out=tau)
-        _mul(p.k, s, out=t)
-        _sub(tau, t, out=tau)
-        _mul(p.jr, tau, out=tau)
+        _mul(p.eps, t, t)
+        _sub(tau, t, tau)
+        _mul(p.k, s, t)
+        _sub(tau, t, tau)
+        _mul(p.jr, tau, tau)
         # Observer and integrator (anti-windup: observer on sat(tau), integration stops when saturated
         # in the direction e asks).
         drive = s4[6]
-        np.copyto(drive, tau)
+        _copyto(drive, tau)
         if self._any_aw:
             hi, lo, stop = self._b4
-            np.greater(tau, p.tau_h, out=hi)
-            np.less(tau, p.tau_b, out=lo)
+            np.greater(tau, p.tau_h, hi)
+            np.less(tau, p.tau_b, lo)
             if not self._all_aw:
-                np.logical_and(hi, p.antiwindup, out=hi)
-                np.logical_and(lo, p.antiwindup, out=lo)
+                np.logical_and(hi, p.antiwindup, hi)
+                np.logical_and(lo, p.antiwindup, lo)
             if self._all_aw_ordered:  # the same as the two masked copies when tau_b <= tau_h
                 _clip(drive, p.tau_b, p.tau_h, drive)
             else:
-                np.copyto(drive, p.tau_h, where=hi)
-                np.copyto(drive, p.tau_b, where=lo)
+                _copyto(drive, p.tau_h, where=hi)
+                _copyto(drive, p.tau_b, where=lo)
             # integrate unless saturated in the direction e asks: above, only e >= 0; below, only e <= 0
-            np.logical_and(hi, np.less(e, _ZERO, out=stop), out=hi)
-            np.logical_and(lo, np.greater(e, _ZERO, out=stop), out=lo)
-            np.logical_or(hi, lo, out=stop)
-        _div(drive, p.jr, out=drive)
-        _add(drive, gam, out=drive)
-        _add(drive, c, out=drive)
-        _mul(drive, dt, out=drive)
-        _add(self.z, drive, out=self.z)
-        _mul(e, dt, out=t)
+            np.logical_and(hi, np.less(e, _ZERO, stop), hi)
+            np.logical_and(lo, np.greater(e, _ZERO, stop), lo)
+            np.logical_or(hi, lo, stop)
+        _div(drive, p.jr, drive)
+        _add(drive, gam, drive)
+        _add(drive, c, drive)
+        _mul(drive, dt, drive)
+        _add(self.z, drive, self.z)
+        _mul(e, dt, t)
         if self._any_aw:
             if _nnz(stop):
                 np.add(self.integ, t, out=self.integ, where=~stop)
             else:
-                _add(self.integ, t, out=self.integ)
+                _add(self.integ, t, self.integ)
         else:
-            _add(self.integ, t, out=self.integ)
+            _add(self.integ, t, self.integ)
         return tau
 
     def update(self, x: np.ndarray, trig: np.ndarray | None = None) -> np.ndarray:
@@ -608,37 +607,37 @@ class BatchCascade:
         u1, s1 = self._position(x)
         roll_d, pitch_d, limited = self._invert_thrust(u1)
         t3 = self._s3[3]
-        _mul(p.pos_r, s1, out=t3)
-        _mul(t3, dt, out=t3)
+        _mul(p.pos_r, s1, t3)
+        _mul(t3, dt, t3)
         if self._any_aw:
-            hold = limited if self._all_aw else np.logical_and(limited, p.antiwindup, out=limited)
+            hold = limited if self._all_aw else np.logical_and(limited, p.antiwindup, limited)
             if _nnz(hold):
                 np.add(self.d1, t3, out=self.d1, where=~hold)
             else:
-                _add(self.d1, t3, out=self.d1)
+                _add(self.d1, t3, self.d1)
         else:
-            _add(self.d1, t3, out=self.d1)
+            _add(self.d1, t3, self.d1)
         # Command filter: Phi_d, Phi_d', Phi_d'' (filters.second_order, PAPER-NOTES 7).
         ax, av, aa = self.att_x, self.att_v, self.att_a
         target = self._target
         if roll_d is not self._rp_rows[0]:  # else _invert_thrust wrote them there already
-            np.copyto(target[0], roll_d)
-            np.copyto(target[1], pitch_d)
-        _sub(self.yaw_d, ax[2], out=target[2])
+            _copyto(target[0], roll_d)
+            _copyto(target[1], pitch_d)
+        _sub(self.yaw_d, ax[2], target[2])
         wrap_pi(target[2], out=target[2])
-        _add(ax[2], target[2], out=target[2])
-        _sub(target, ax, out=target)
-        _mul(p.wn2, target, out=aa)
-        _mul(p.zwn2, av, out=target)
-        _sub(aa, target, out=aa)
-        _mul(aa, dt, out=target)
-        _add(av, target, out=av)
-        _mul(av, dt, out=target)
-        _add(ax, target, out=ax)
+        _add(ax[2], target[2], target[2])
+        _sub(target, ax, target)
+        _mul(p.wn2, target, aa)
+        _mul(p.zwn2, av, target)
+        _sub(aa, target, aa)
+        _mul(aa, dt, target)
+        _add(av, target, av)
+        _mul(av, dt, target)
+        _add(ax, target, ax)
         tau_a, s2 = self._attitude(x, trig)
-        _mul(p.att_r, s2, out=t3)
-        _mul(t3, dt, out=t3)
-        _add(self.d2, t3, out=self.d2)
+        _mul(p.att_r, s2, t3)
+        _mul(t3, dt, t3)
+        _add(self.d2, t3, self.d2)
         # Allocation (inverse mixer) and the rotor speed loop with its observer.
         w_d = self._allocate(self.thrust, tau_a)
         return self._rotor(x[12:16], w_d)

@@ -11,6 +11,8 @@ from __future__ import annotations
 import numpy as np
 
 from vfc import metrics as _fm
+from vfc.batch._np import copyto as _copyto
+from vfc.batch._np import nnz as _nnz
 from vfc.metrics import BAND, TABLE3
 
 # Loss-of-control limits of flight_metrics (absent from older cores: then not reported).
@@ -104,19 +106,19 @@ class MetricsAccumulator:
         if _LOST_TILT is not None and tilt is not None:
             # control_lost_at: first row flipped past 90 deg or flown LOST_DISTANCE_M beyond the span.
             e = self._e3
-            np.subtract(y[:3], self._target3, out=e)
-            np.multiply(e, e, out=e)
+            np.subtract(y[:3], self._target3, e)
+            np.multiply(e, e, e)
             d2 = np.add.reduce(e, axis=0, out=self._d2)  # (e0^2 + e1^2) + e2^2
-            np.abs(tilt, out=self._tilt)
+            np.abs(tilt, self._tilt)
             tmax = np.maximum(*self._tilt01, out=self._tmax)
-            gone = np.greater(tmax, _LOST_TILT, out=self._g1)
-            np.logical_or(gone, np.greater(d2, self.lost_limit, out=self._d2ok), out=gone)
-            if np.count_nonzero(gone):
-                np.copyto(self.control_lost, t, where=gone & np.isnan(self.control_lost))
+            gone = np.greater(tmax, _LOST_TILT, self._g1)
+            np.logical_or(gone, np.greater(d2, self.lost_limit, self._d2ok), gone)
+            if _nnz(gone):
+                _copyto(self.control_lost, t, where=gone & np.isnan(self.control_lost))
         self._times.append(t)
         err, out = self._err, self._out
-        np.subtract(y, self.target, out=err)
-        np.greater(np.abs(err, out=self._abs), self.band, out=out)
+        np.subtract(y, self.target, err)
+        np.greater(np.abs(err, self._abs), self.band, out)
         # pre: row before the pulse (its index below the first one at or after the pulse), per vehicle;
         # the same for every vehicle while t is before the earliest or at / after the latest pulse.
         all_pre = t < self._pulse_first
@@ -126,31 +128,31 @@ class MetricsAccumulator:
         # copy costs as much per element as a sin.
         # (Skipped when every response is inside its band: the max would keep every entry.)
         k1 = self._k1
-        outside = np.count_nonzero(out)
+        outside = _nnz(out)
         if not none_pre:
             if all_pre:
                 self._all_pre_rows += 1
             else:
                 self.pre_count += pre
             if outside:
-                np.multiply(out if all_pre else out & pre, k + 1, out=k1)
+                np.multiply(out if all_pre else out & pre, k + 1, k1)
                 np.maximum(self._last_pre1, k1, out=self._last_pre1)
-            np.multiply(err, self.sign, out=err)
+            np.multiply(err, self.sign, err)
             if all_pre:
-                np.fmax(self.over, err, out=self.over)  # err where err > over (NaN ignored)
+                np.fmax(self.over, err, self.over)  # err where err > over (NaN ignored)
             else:
-                np.copyto(self.over, err, where=pre & (err > self.over))
+                _copyto(self.over, err, where=pre & (err > self.over))
         if none_pre:
             if outside:
-                np.multiply(out, k + 1, out=k1)
+                np.multiply(out, k + 1, k1)
                 np.maximum(self._last_post1, k1, out=self._last_post1)
         elif not all_pre and outside:
-            np.multiply(out & ~pre, k + 1, out=k1)
+            np.multiply(out & ~pre, k + 1, k1)
             np.maximum(self._last_post1, k1, out=self._last_post1)
         # Torque extremes kept per rotor (reduced over the rotors in finish); saturated ticks counted here.
-        sat = np.greater(tau_cmd, self._tau_h4, out=self._sat4)
-        np.logical_or(sat, np.less(tau_cmd, self._tau_b4, out=self._sat4b), out=sat)
-        if np.count_nonzero(sat):  # (no tick to count when no rotor of any vehicle is saturated)
+        sat = np.greater(tau_cmd, self._tau_h4, self._sat4)
+        np.logical_or(sat, np.less(tau_cmd, self._tau_b4, self._sat4b), sat)
+        if _nnz(sat):  # (no tick to count when no rotor of any vehicle is saturated)
             self.sat_ticks += np.logical_or.reduce(sat, axis=0, out=self._g1)
         np.maximum(self._peak_cmd4, tau_cmd, out=self._peak_cmd4)
         np.minimum(self._min_cmd4, tau_cmd, out=self._min_cmd4)

@@ -11,6 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from vfc.batch._np import clip as _clip
+from vfc.batch._np import copyto as _copyto
+from vfc.batch._np import nnz as _nnz
 from vfc.batch.params import BatchParams
 from vfc.plant.state import STATE_SIZE
 
@@ -20,7 +23,6 @@ _mul = np.multiply
 _add = np.add
 _sub = np.subtract
 _div = np.divide
-_nnz = np.count_nonzero  # a truth test of a mask at a third of ndarray.any()'s cost
 # Constants as 0-d float64 arrays: the same value as the Python float, without the per-call conversion.
 _ZERO = np.array(0.0)
 _ONE = np.array(1.0)
@@ -100,17 +102,17 @@ class BatchPlant:
         """Hold a disturbance from the next step on (zero-order hold), for the vehicles in `where`:
         D1 = F / m, body torque / J, rotor torque d_i and wind, as make_kernel binds them."""
         w = True if where is None else where
-        np.copyto(self.acc_dist, force_enu_n / self.p.mass, where=w)
-        np.copyto(self.torque_dist, torque_body_nm / self.p.j3, where=w)
-        np.copyto(self.rotor_dist, rotor_torque_nm, where=w)
-        np.copyto(self.wind, wind_enu_mps, where=w)
+        _copyto(self.acc_dist, force_enu_n / self.p.mass, where=w)
+        _copyto(self.torque_dist, torque_body_nm / self.p.j3, where=w)
+        _copyto(self.rotor_dist, rotor_torque_nm, where=w)
+        _copyto(self.wind, wind_enu_mps, where=w)
 
     def trig(self) -> np.ndarray:
         """sin and cos of the current state's Euler angles, (6, N): rows sin(phi, theta, psi), cos(phi,
         theta, psi). Computed once per tick: the controller reads it and the first RK4 stage reuses it."""
         if not self._trig_valid:
-            np.sin(self.x[6:9], out=self._trig0[0:3])
-            np.cos(self.x[6:9], out=self._trig0[3:6])
+            np.sin(self.x[6:9], self._trig0[0:3])
+            np.cos(self.x[6:9], self._trig0[3:6])
             self._trig_valid = True
         return self._trig0
 
@@ -144,93 +146,93 @@ class BatchPlant:
         t1 = self._t1
         vel, ang, pr, qr, rr_, w, w0, w1, w2, w3 = self._views(x, "x")
         o03, acc, acc2, o6, o7, o8, o9, o10, o11, orot = self._views(out, "out")
-        np.copyto(o03, vel)
+        _copyto(o03, vel)
         if trig is None:
             trig = self._trig
             s03, c03 = self._views(trig, "trig")[:2]
-            np.sin(ang, out=s03)
-            np.cos(ang, out=c03)
+            np.sin(ang, s03)
+            np.cos(ang, c03)
         _s, _c, sph, sth, cph, cth, sps, cps = self._views(trig, "trig")
-        mul(w, w, out=self._q)
+        mul(w, w, self._q)
         q0, q1, q2, q3 = self._qv
         # Thrust from the mixing matrix (paper, [T; tau_a] = M w^2): T/m = b/m sum w_i^2.
-        tm = add(q0, q1, out=self._tm)  # ((q1 + q2) + q3) + q4 (three row adds: cheaper than a reduce)
-        add(tm, q2, out=tm)
-        add(tm, q3, out=tm)
-        mul(p.bm, tm, out=tm)
+        tm = add(q0, q1, self._tm)  # ((q1 + q2) + q3) + q4 (three row adds: cheaper than a reduce)
+        add(tm, q2, tm)
+        add(tm, q3, tm)
+        mul(p.bm, tm, tm)
         # Translational dynamics V' = -g e_z - C_d/m |V| V + T/m R e_z + D1, drag on air-relative V.
-        r = sub(vel, self.wind, out=self._r)
-        rr = mul(r, r, out=self._rr)
+        r = sub(vel, self.wind, self._r)
+        rr = mul(r, r, self._rr)
         rr0, rr1, rr2 = self._rrv
-        kd = add(rr0, rr1, out=self._kd)  # (r0^2 + r1^2) + r2^2
-        add(kd, rr2, out=kd)
-        np.sqrt(kd, out=kd)
-        mul(p.cdm, kd, out=kd)
-        csc = mul(cph, sth, out=self._csc)
+        kd = add(rr0, rr1, self._kd)  # (r0^2 + r1^2) + r2^2
+        add(kd, rr2, kd)
+        np.sqrt(kd, kd)
+        mul(p.cdm, kd, kd)
+        csc = mul(cph, sth, self._csc)
         d = self._dir
         d0, d1, d2 = self._dv
         e0, e1 = self._ev
         # (one contiguous row a call: a strided or broadcast (2, N) block costs more than two rows)
-        mul(csc, cps, out=d0)  # c_ph s_th c_psi
-        mul(sph, sps, out=e0)  # s_ph s_psi
-        add(d0, e0, out=d0)
-        mul(csc, sps, out=d1)  # c_ph s_th s_psi
-        mul(sph, cps, out=e1)  # s_ph c_psi
-        sub(d1, e1, out=d1)
-        mul(cph, cth, out=d2)
-        mul(tm, d, out=acc)
-        sub(acc2, p.gravity, out=acc2)
-        mul(kd, r, out=rr)
-        sub(acc, rr, out=acc)
-        add(acc, self.acc_dist, out=acc)
+        mul(csc, cps, d0)  # c_ph s_th c_psi
+        mul(sph, sps, e0)  # s_ph s_psi
+        add(d0, e0, d0)
+        mul(csc, sps, d1)  # c_ph s_th s_psi
+        mul(sph, cps, e1)  # s_ph c_psi
+        sub(d1, e1, d1)
+        mul(cph, cth, d2)
+        mul(tm, d, acc)
+        sub(acc2, p.gravity, acc2)
+        mul(kd, r, rr)
+        sub(acc, rr, acc)
+        add(acc, self.acc_dist, acc)
         # Exact ZYX Euler kinematics Phi' = W(Phi) Omega (PAPER-NOTES 6).
-        mul(qr, sph, out=e0)  # q s_ph
-        mul(rr_, cph, out=e1)  # r c_ph
-        a = add(e0, e1, out=self._a)
-        icth = _div(_ONE, cth, out=self._icth)
-        mul(a, sth, out=t1)
-        mul(t1, icth, out=t1)
-        add(pr, t1, out=o6)
-        mul(qr, cph, out=e0)  # q c_ph
-        mul(rr_, sph, out=e1)  # r s_ph
-        sub(e0, e1, out=o7)
-        mul(a, icth, out=o8)
+        mul(qr, sph, e0)  # q s_ph
+        mul(rr_, cph, e1)  # r c_ph
+        a = add(e0, e1, self._a)
+        icth = _div(_ONE, cth, self._icth)
+        mul(a, sth, t1)
+        mul(t1, icth, t1)
+        add(pr, t1, o6)
+        mul(qr, cph, e0)  # q c_ph
+        mul(rr_, sph, e1)  # r s_ph
+        sub(e0, e1, o7)
+        mul(a, icth, o8)
         # Rotational dynamics J Omega' = -Omega x J Omega + sum((-1)^i w_i j_r) Omega x e3 + tau_a,
         # every term divided by J; tau_a from the mixer: l b (w4^2 - w2^2), l b (w3^2 - w1^2), k_m (...).
-        wg = add(w1, w3, out=self._wg)
-        sub(wg, w0, out=wg)
-        sub(wg, w2, out=wg)
+        wg = add(w1, w3, self._wg)
+        sub(wg, w0, wg)
+        sub(wg, w2, wg)
         g = self._g2[0]
-        mul(p.k_jyz, rr_, out=o9)  # roll row
-        mul(p.k_gx, wg, out=g)
-        add(o9, g, out=o9)
-        mul(o9, qr, out=o9)
-        sub(q3, q1, out=g)  # q4 - q2
-        mul(p.k_lx, g, out=g)
-        add(o9, g, out=o9)
-        add(o9, self._td0, out=o9)
-        mul(p.k_jzx, rr_, out=o10)  # pitch row
-        mul(self._neg_kgy, wg, out=g)  # a - k w == a + (-k) w exactly
-        add(o10, g, out=o10)
-        mul(o10, pr, out=o10)
-        sub(q2, q0, out=g)  # q3 - q1
-        mul(p.k_ly, g, out=g)
-        add(o10, g, out=o10)
-        add(o10, self._td1, out=o10)
-        mul(p.k_jxy, pr, out=o11)
-        mul(o11, qr, out=o11)
-        add(q1, q3, out=t1)
-        sub(t1, q0, out=t1)
-        sub(t1, q2, out=t1)
-        mul(p.k_kz, t1, out=t1)
-        add(o11, t1, out=o11)
-        add(o11, self._td2, out=o11)
+        mul(p.k_jyz, rr_, o9)  # roll row
+        mul(p.k_gx, wg, g)
+        add(o9, g, o9)
+        mul(o9, qr, o9)
+        sub(q3, q1, g)  # q4 - q2
+        mul(p.k_lx, g, g)
+        add(o9, g, o9)
+        add(o9, self._td0, o9)
+        mul(p.k_jzx, rr_, o10)  # pitch row
+        mul(self._neg_kgy, wg, g)  # a - k w == a + (-k) w exactly
+        add(o10, g, o10)
+        mul(o10, pr, o10)
+        sub(q2, q0, g)  # q3 - q1
+        mul(p.k_ly, g, g)
+        add(o10, g, o10)
+        add(o10, self._td1, o10)
+        mul(p.k_jxy, pr, o11)
+        mul(o11, qr, o11)
+        add(q1, q3, t1)
+        sub(t1, q0, t1)
+        sub(t1, q2, t1)
+        mul(p.k_kz, t1, t1)
+        add(o11, t1, o11)
+        add(o11, self._td2, o11)
         # Rotor dynamics j_r w_i' = sat(tau_i) - k_m w_i^2 - c_v w_i + d_i, divided by j_r:
         # w_i' = u_i - w_i (k_m/j_r w_i + c_v/j_r), u_i = (sat(tau_i) + d_i) / j_r held over the step.
-        mul(self._kmj4, w, out=orot)
-        add(orot, self._cvj4, out=orot)
-        mul(w, orot, out=orot)
-        sub(self._u, orot, out=orot)
+        mul(self._kmj4, w, orot)
+        add(orot, self._cvj4, orot)
+        mul(w, orot, orot)
+        sub(self._u, orot, orot)
 
     def step(self, tau_cmd: np.ndarray, dt: float) -> None:
         """Advance dt seconds with the commanded motor torques (4, N) held, saturated by sat(.)."""
@@ -244,17 +246,17 @@ class BatchPlant:
         # sat(tau_i): hi if tau > hi else lo if tau < lo else tau (a lost vehicle keeps its last one).
         if self._any_lost:
             live = ~self.lost
-            np.copyto(ta, tau_cmd, where=live)
-            np.copyto(ta, self._tau_b4, where=(tau_cmd < self._tau_b4) & live)
-            np.copyto(ta, self._tau_h4, where=(tau_cmd > self._tau_h4) & live)
+            _copyto(ta, tau_cmd, where=live)
+            _copyto(ta, self._tau_b4, where=(tau_cmd < self._tau_b4) & live)
+            _copyto(ta, self._tau_h4, where=(tau_cmd > self._tau_h4) & live)
         elif self._ordered:  # tau_b <= tau_h everywhere: the same as min(max(tau, lo), hi), NaN kept
-            np.clip(tau_cmd, self._tau_b4, self._tau_h4, out=ta)
+            _clip(tau_cmd, self._tau_b4, self._tau_h4, ta)
         else:
-            np.copyto(ta, tau_cmd)
-            np.copyto(ta, self._tau_b4, where=tau_cmd < self._tau_b4)
-            np.copyto(ta, self._tau_h4, where=tau_cmd > self._tau_h4)
-        _add(ta, self.rotor_dist, out=self._u)
-        _mul(self._u, self._ijr4, out=self._u)
+            _copyto(ta, tau_cmd)
+            _copyto(ta, self._tau_b4, where=tau_cmd < self._tau_b4)
+            _copyto(ta, self._tau_h4, where=tau_cmd > self._tau_h4)
+        _add(ta, self.rotor_dist, self._u)
+        _mul(self._u, self._ijr4, self._u)
         x, xs, n = self.x, self._xs, self._n
         k1, k2, k3, k4 = self._k
         hs = self._hs.get(dt)
@@ -263,51 +265,51 @@ class BatchPlant:
         h2, h1, h6 = hs
         f = self._f
         f(x, k1, self.trig())
-        _mul(k1, h2, out=xs)
-        _add(x, xs, out=xs)
+        _mul(k1, h2, xs)
+        _add(x, xs, xs)
         f(xs, k2)
-        _mul(k2, h2, out=xs)
-        _add(x, xs, out=xs)
+        _mul(k2, h2, xs)
+        _add(x, xs, xs)
         f(xs, k3)
-        _mul(k3, h1, out=xs)
-        _add(x, xs, out=xs)
+        _mul(k3, h1, xs)
+        _add(x, xs, xs)
         f(xs, k4)
-        _add(k2, k3, out=k2)
-        _mul(k2, _TWO, out=k2)
-        _add(k1, k2, out=k1)
-        _add(k1, k4, out=k1)
-        _mul(k1, h6, out=k1)
-        _add(x, k1, out=n)
+        _add(k2, k3, k2)
+        _mul(k2, _TWO, k2)
+        _add(k1, k2, k1)
+        _add(k1, k4, k1)
+        _mul(k1, h6, k1)
+        _add(x, k1, n)
         total = np.add.reduce(n, axis=0, out=self._total)
         # Diverged (or non-finite): freeze the last finite state and report the time, per vehicle.
         # -R < total < R is |total| < R (NaN fails both); the masks are built only when one fails.
-        ok = np.less(np.abs(total, out=self._absum), _RUNAWAY_0D, out=self._tmp)
+        ok = np.less(np.abs(total, self._absum), _RUNAWAY_0D, self._tmp)
         if _nnz(ok) != ok.size:  # (a masked copy costs as much as a sin per element: only when hit)
-            bad = np.logical_not(ok, out=self._bad)
-            new = np.logical_and(bad, np.logical_not(self.lost, out=self._tmp), out=self._tmp)
-            np.copyto(self.lost_at, self.t, where=new)
-            np.logical_or(self.lost, bad, out=self.lost)
+            bad = np.logical_not(ok, self._bad)
+            new = np.logical_and(bad, np.logical_not(self.lost, self._tmp), self._tmp)
+            _copyto(self.lost_at, self.t, where=new)
+            np.logical_or(self.lost, bad, self.lost)
             self._any_lost = True
         self.t += dt
         # Rotors are driven one way only (ESC), so a speed never reverses through zero.
         buf, w, z = self._rows_a if n is self._rows_a[0] else self._rows_b
         if buf is not n:
             w, z = n[12:16], n[2]
-        neg = np.less(w, _ZERO, out=self._neg4)
+        neg = np.less(w, _ZERO, self._neg4)
         if _nnz(neg):
-            np.copyto(w, _ZERO, where=neg)
+            _copyto(w, _ZERO, where=neg)
         # Ground contact at z = 0: the ground pushes back, holds the vehicle level and still.
-        contact = np.less_equal(z, _ZERO, out=self._bad)
+        contact = np.less_equal(z, _ZERO, self._bad)
         if self._all_ground:
             pass
         elif self._any_ground:
-            np.logical_and(p.ground, contact, out=contact)
+            np.logical_and(p.ground, contact, contact)
         else:
             contact.fill(False)
         if _nnz(contact):
-            np.copyto(n[2:8], 0.0, where=contact)
-            np.copyto(n[9:12], 0.0, where=contact)
+            _copyto(n[2:8], 0.0, where=contact)
+            _copyto(n[9:12], 0.0, where=contact)
         if self._any_lost:
-            np.copyto(n, x, where=self.lost)
+            _copyto(n, x, where=self.lost)
         self.x, self._n = n, x
         self._trig_valid = False

@@ -14,6 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from vfc.batch._np import clip as _clip
+from vfc.batch._np import copyto as _copyto
+from vfc.batch._np import nnz as _nnz
 from vfc.batch.cascade import BatchCascade
 from vfc.batch.metrics import MetricsAccumulator
 from vfc.batch.params import BatchParams, _col, _rows
@@ -133,26 +136,26 @@ def simulate_batch(
             if any_active or t_first <= t <= t_last:
                 on = (t_on <= t) & (t < t_off)
                 change = on != active
-                if np.count_nonzero(change):
+                if _nnz(change):
                     switch_on = change & on
-                    if np.count_nonzero(switch_on):
+                    if _nnz(switch_on):
                         plant.set_disturbance(pulse_f, pulse_t, pulse_r, wind, where=switch_on)
                     switch_off = change & ~on
-                    if np.count_nonzero(switch_off):
+                    if _nnz(switch_off):
                         plant.set_disturbance(zeros3, zeros3, zeros4, wind, where=switch_off)
                     active = on
-                any_active = bool(np.count_nonzero(active))
+                any_active = bool(_nnz(active))
             x = plant.x
             cmd = update(x, plant.trig())
             # A finite sum means every entry is finite (NaN and inf propagate); else check them one by one.
             if math.isfinite(np.add.reduce(cmd, axis=None)) or np.isfinite(cmd).all(axis=0, out=good).all():
-                np.copyto(tau, cmd)
-                np.copyto(last_good, cmd)
+                _copyto(tau, cmd)
+                _copyto(last_good, cmd)
             else:  # NaN never reaches the plant
                 np.isfinite(cmd).all(axis=0, out=good)
                 bad_count += ~good
-                np.copyto(tau, np.where(good, cmd, last_good))
-                np.copyto(last_good, tau)
+                _copyto(tau, np.where(good, cmd, last_good))
+                _copyto(last_good, tau)
             if record:
                 h = history[k]
                 h[0] = t
@@ -161,12 +164,12 @@ def simulate_batch(
                 h[4:7] = pos_d
                 h[10] = yaw_d
                 h[15:19] = tau
-            np.take(x, rows_idx, axis=0, out=y_rows)
+            x.take(rows_idx, 0, y_rows)
             if k < steps:
                 step(tau, dt)
                 ta = plant.tau_applied
             else:
-                np.clip(tau, p.tau_b, p.tau_h, out=ta)
+                _clip(tau, p.tau_b, p.tau_h, ta)
             if record:
                 history[k, 19:23] = ta
             acc.add(t, y_rows, tau, ta, x[6:8])
