@@ -108,7 +108,7 @@ def test_mission_upload_download_round_trip_per_type(sim):
     ]
     fence = [
         _item(0, 5003, 6, lat + 1000, lon, 0.0, (4.0, 0.0, 0.0, 0.0)),
-        _item(1, 5003, 6, lat, lon + 1000, 0.0),
+        _item(1, 5003, 6, lat, lon + 1000, 0.0, (6.0, 0.0, 0.0, 0.0)),  # circles: param1 is the radius
     ]
     assert upload(sim, mission) == ACCEPTED
     assert upload(sim, fence, 1) == ACCEPTED
@@ -152,3 +152,56 @@ def test_three_waypoint_mission_is_flown(sim):
     sim.wait("HEARTBEAT", lambda m: not m.base_mode & 128, timeout_s=10.0)  # landed and disarmed itself
     n, e, d = sim.local_ned()
     assert abs(d) < 0.01 and math.hypot(n - 2.0, e - 0.0) < 0.3
+
+
+def _vertex(seq: int, command: int, n: int, east: float, north: float) -> dict:
+    lat, lon = GEO.e7(east, north)
+    return _item(seq, command, 5, lat, lon, 0.0, (float(n), 0.0, 0.0, 0.0))
+
+
+def _circle(seq: int, command: int, east: float, north: float, radius: float) -> dict:
+    lat, lon = GEO.e7(east, north)
+    return _item(seq, command, 5, lat, lon, 0.0, (radius, 0.0, 0.0, 0.0))
+
+
+SQUARE = [(-10.0, -10.0), (10.0, -10.0), (10.0, 10.0), (-10.0, 10.0)]  # east, north about home
+
+
+def test_an_uploaded_fence_is_enforced_as_px4_does(sim):
+    fence = [_vertex(i, 5001, 4, e, n) for i, (e, n) in enumerate(SQUARE)]  # stay inside the square
+    fence.append(_circle(4, 5004, 5.0, 5.0, 2.0))  # but out of this circle
+    assert upload(sim, fence, 1) == ACCEPTED
+    assert _same(download(sim, 1), fence)
+    zones = sim.vehicle.fence
+    assert len(zones) == 2 and zones[0].inclusion and not zones[1].inclusion
+    assert zones[0].vertices[1] == pytest.approx((10.0, -10.0), abs=0.01)  # ENU metres about home
+    # A mission item outside the square, or inside the circle, is refused; one inside the rest is not.
+    assert upload(sim, [_wp(0, 15.0, 0.0, 3.0)]) == 14  # MAV_MISSION_DENIED
+    assert any("geofence" in m.text for m in sim.take("STATUSTEXT"))
+    assert upload(sim, [_wp(0, 5.0, 5.5, 3.0)]) == 14
+    assert upload(sim, [_wp(0, -5.0, 5.0, 3.0), _wp(1, 8.0, -8.0, 3.0)]) == ACCEPTED
+    # Clearing the fence lifts it.
+    sim.mav.mission_clear_all_send(1, 1, 1)
+    assert sim.wait("MISSION_ACK", timeout_s=1.0).type == ACCEPTED
+    assert sim.vehicle.fence == ()
+    assert upload(sim, [_wp(0, 15.0, 0.0, 3.0)]) == ACCEPTED
+
+
+@pytest.mark.parametrize(
+    ("items", "result"),
+    [
+        ([_vertex(0, 5001, 2, 0.0, 0.0), _vertex(1, 5001, 2, 5.0, 0.0)], 6),  # a polygon needs 3
+        ([_vertex(0, 5001, 4, 0.0, 0.0), _vertex(1, 5001, 4, 5.0, 0.0), _vertex(2, 5001, 4, 5.0, 5.0)], 6),
+        ([_vertex(0, 5001, 3, 0.0, 0.0), _vertex(1, 5002, 3, 5.0, 0.0), _vertex(2, 5001, 3, 5.0, 5.0)], 6),
+        ([_circle(0, 5003, 0.0, 0.0, 0.0)], 6),  # MAV_MISSION_INVALID_PARAM1: no radius
+        ([_circle(0, 5003, 0.0, 0.0, math.nan)], 6),
+        ([_item(0, NAV_WAYPOINT, 6, 0, 0, 3.0)], 3),  # not a fence command: MAV_MISSION_UNSUPPORTED
+        ([_circle(i, 5004, i, 0.0, 0.5) for i in range(257)], 4),  # MAV_MISSION_NO_SPACE
+    ],
+)
+def test_a_malformed_fence_is_refused_and_the_old_one_kept(sim, items, result):
+    good = [_circle(0, 5003, 0.0, 0.0, 30.0)]
+    assert upload(sim, good, 1) == ACCEPTED
+    assert upload(sim, items, 1) == result
+    assert _same(download(sim, 1), good)
+    assert len(sim.vehicle.fence) == 1 and sim.vehicle.fence[0].radius_m == 30.0

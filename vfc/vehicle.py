@@ -13,6 +13,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from vfc import fence
 from vfc.config import Config
 from vfc.control.cascade import Cascade, Gains
 from vfc.control.setpoint import Setpoint
@@ -96,6 +97,7 @@ class Vehicle:
         self.notices: list[tuple[Severity, str]] = []  # drained by the backends
         self.reached: list[int] = []  # mission seqs reached since the last drain
         self.mission: tuple[MissionItem, ...] = ()
+        self.fence: tuple[fence.FenceZone, ...] = ()  # uploaded geofence zones (mission type FENCE)
         self.mission_index = 0  # index into self.mission of the current item
         self.speed_mps = cfg.flight.cruise_speed
         x = self.plant.x
@@ -434,7 +436,7 @@ class Vehicle:
             return _deny("Takeoff denied: altitude absurd")
         x = self.plant.x
         if not self._inside((x[0], x[1], z)):
-            return _deny("Takeoff denied: altitude outside the geofence")
+            return _deny("Takeoff denied: outside the geofence")
         self.mode = Mode.TAKEOFF
         self._scenario = False
         self._go((x[0], x[1], z), x[8])
@@ -497,6 +499,17 @@ class Vehicle:
         self.mission_index = 0
         if self.mode is Mode.MISSION:
             self._start_item()
+        return ACCEPTED
+
+    def set_fence(self, zones: tuple[fence.FenceZone, ...]) -> Reply:
+        """Replace the uploaded geofence zones (mission type FENCE); setpoints outside them are refused."""
+        for z in zones:
+            pts = (*z.vertices, z.center)
+            if not all(_finite(*p) and max(map(abs, p)) <= MAX_POS_M for p in pts) or not (
+                (z.radius_m > 0.0 and math.isfinite(z.radius_m)) or len(z.vertices) >= 3
+            ):
+                return _deny("Geofence denied: a zone is not finite, absurdly far or degenerate")
+        self.fence = tuple(zones)
         return ACCEPTED
 
     def mission_start(self, first: int = 0) -> Reply:
@@ -598,10 +611,13 @@ class Vehicle:
 
     # ---- the navigator ----------------------------------------------------------------------------
     def _inside(self, p: tuple[float, float, float]) -> bool:
+        """Inside the parameter fence (GF_MAX_HOR_DIST, GF_MAX_VER_DIST) and the uploaded zones."""
         f = self.cfg.flight
         if f.fence_radius > 0.0 and math.hypot(p[0], p[1]) > f.fence_radius:
             return False
-        return not (f.fence_alt > 0.0 and p[2] > f.fence_alt)
+        if f.fence_alt > 0.0 and p[2] > f.fence_alt:
+            return False
+        return not self.fence or fence.allowed(self.fence, p[0], p[1])
 
     def _start_flying(self) -> None:
         self.ctrl.reset(self.plant.x)

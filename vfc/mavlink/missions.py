@@ -1,5 +1,6 @@
 """The mission protocol: upload, download, clear and set-current, per mission type (0 mission, 1 fence,
-2 rally, stored separately), and the conversion of mission items into what the vehicle flies.
+2 rally, stored separately), and the conversion of mission items into what the vehicle flies and of
+fence items into the zones it enforces (rally points are stored, not used).
 
 Items are stored exactly as received (command, frame, x, y, z, params, autocontinue) so a download returns
 what was uploaded. Uploads are driven by the vehicle: it requests each item in order and re-requests
@@ -12,12 +13,18 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from vfc.fence import FenceZone
 from vfc.flight_types import ItemKind, MissionItem
 from vfc.mavlink.convert import Geo, yaw_ned_to_enu
 
 RETRY_S = 0.25
 RETRIES = 5
-ACCEPTED, ERROR, UNSUPPORTED_FRAME, UNSUPPORTED, INVALID_SEQUENCE, DENIED = 0, 1, 2, 3, 13, 14
+# MAV_MISSION_RESULT values
+ACCEPTED, ERROR, UNSUPPORTED_FRAME, UNSUPPORTED, NO_SPACE, INVALID_PARAM1 = 0, 1, 2, 3, 4, 6
+INVALID_SEQUENCE, DENIED = 13, 14
+# MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION/EXCLUSION, _CIRCLE_INCLUSION/EXCLUSION: (inclusion, circle)
+FENCE_MAX_ITEMS = 256  # vertices and circles together (every setpoint is checked against all of them)
+_FENCE = {5001: (True, False), 5002: (False, False), 5003: (True, True), 5004: (False, True)}
 _NAV = {16: ItemKind.WAYPOINT, 22: ItemKind.TAKEOFF, 21: ItemKind.LAND, 20: ItemKind.RTL}
 _SPEED = 178
 _GLOBAL_AMSL = (0, 5)
@@ -59,6 +66,62 @@ def raw_from_msg(msg: Any) -> RawItem:
     )
 
 
+def _position(it: RawItem, geo: Geo) -> tuple[tuple[float, float] | None, float | None] | None:
+    """(world ENU xy or None for 'here', height above home) of an item, None for an unknown frame."""
+    if it.frame in _GLOBAL_AMSL or it.frame in _GLOBAL_REL:
+        lat, lon = (it.x * 1e-7, it.y * 1e-7) if it.is_int else (it.x, it.y)
+        xy = (
+            None
+            if (lat == 0.0 and lon == 0.0) or not (math.isfinite(lat) and math.isfinite(lon))
+            else (geo.to_local(lat, lon))
+        )
+        return xy, it.z - geo.alt0 if it.frame in _GLOBAL_AMSL else it.z
+    if it.frame == _LOCAL_NED:
+        n, e = (it.x * 1e-4, it.y * 1e-4) if it.is_int else (it.x, it.y)
+        return (e, n), -it.z
+    if it.frame == _LOCAL_ENU:
+        ex, ny = (it.x * 1e-4, it.y * 1e-4) if it.is_int else (it.x, it.y)
+        return (ex, ny), it.z
+    return None
+
+
+def to_fence(items: list[RawItem], geo: Geo) -> tuple[tuple[FenceZone, ...], int, str]:
+    """(zones, MAV_MISSION_RESULT, why) for an uploaded fence: polygon vertices (param1: the polygon's
+    vertex count, consecutive items) and circles (param1: radius, m), inclusion or exclusion."""
+    if len(items) > FENCE_MAX_ITEMS:
+        return (), NO_SPACE, f"Fence of {len(items)} items: at most {FENCE_MAX_ITEMS}"
+    zones: list[FenceZone] = []
+    i = 0
+    while i < len(items):
+        it = items[i]
+        if it.command not in _FENCE:
+            return (), UNSUPPORTED, f"Fence item {it.seq}: command {it.command} not supported"
+        where = _position(it, geo)
+        if where is None or where[0] is None:
+            return (), UNSUPPORTED_FRAME, f"Fence item {it.seq}: frame {it.frame} or position not usable"
+        inclusion, circle = _FENCE[it.command]
+        if circle:
+            radius = it.params[0]
+            if not (math.isfinite(radius) and radius > 0.0):
+                return (), INVALID_PARAM1, f"Fence item {it.seq}: circle radius {radius} not > 0"
+            zones.append(FenceZone(inclusion, center=where[0], radius_m=radius))
+            i += 1
+            continue
+        n = it.params[0]
+        group = items[i : i + int(n)] if math.isfinite(n) and n >= 3 and n == int(n) else []
+        if len(group) != n or any(g.command != it.command or g.params[0] != n for g in group):
+            return (), INVALID_PARAM1, f"Fence item {it.seq}: polygon of {n} vertices not whole"
+        vertices = []
+        for g in group:
+            w = _position(g, geo)
+            if w is None or w[0] is None:
+                return (), UNSUPPORTED_FRAME, f"Fence item {g.seq}: frame {g.frame} or position not usable"
+            vertices.append(w[0])
+        zones.append(FenceZone(inclusion, vertices=tuple(vertices)))
+        i += len(group)
+    return tuple(zones), ACCEPTED, ""
+
+
 def to_vehicle(items: list[RawItem], geo: Geo) -> tuple[tuple[MissionItem, ...], int, str]:
     """(vehicle items, MAV_MISSION_RESULT, why) for an uploaded mission."""
     out: list[MissionItem] = []
@@ -71,26 +134,13 @@ def to_vehicle(items: list[RawItem], geo: Geo) -> tuple[tuple[MissionItem, ...],
             if it.command >= 176:
                 continue  # a DO_ item vfc does not act on: kept for download, skipped in flight
             return (), UNSUPPORTED, f"Mission item {it.seq}: command {it.command} not supported"
-        xy: tuple[float, float] | None
-        z: float | None
-        if it.frame in _GLOBAL_AMSL or it.frame in _GLOBAL_REL:
-            lat, lon = (it.x * 1e-7, it.y * 1e-7) if it.is_int else (it.x, it.y)
-            xy = (
-                None
-                if (lat == 0.0 and lon == 0.0) or not (math.isfinite(lat) and math.isfinite(lon))
-                else (geo.to_local(lat, lon))
-            )
-            z = it.z - geo.alt0 if it.frame in _GLOBAL_AMSL else it.z
-        elif it.frame == _LOCAL_NED:
-            n, e = (it.x * 1e-4, it.y * 1e-4) if it.is_int else (it.x, it.y)
-            xy, z = (e, n), -it.z
-        elif it.frame == _LOCAL_ENU:
-            ex, ny = (it.x * 1e-4, it.y * 1e-4) if it.is_int else (it.x, it.y)
-            xy, z = (ex, ny), it.z
-        elif it.frame == _MISSION_FRAME and kind in (ItemKind.RTL, ItemKind.LAND):
+        if it.frame == _MISSION_FRAME and kind in (ItemKind.RTL, ItemKind.LAND):
             xy, z = None, None
         else:
-            return (), UNSUPPORTED_FRAME, f"Mission item {it.seq}: frame {it.frame} not supported"
+            where = _position(it, geo)
+            if where is None:
+                return (), UNSUPPORTED_FRAME, f"Mission item {it.seq}: frame {it.frame} not supported"
+            xy, z = where
         if z is not None and not math.isfinite(z):
             z = None
         if kind is ItemKind.LAND or kind is ItemKind.RTL:
@@ -225,12 +275,16 @@ class MissionService:
         self._request_next()
 
     def _commit(self, ch: Any, msg: Any, mt: int, items: list[RawItem]) -> None:
-        if mt == 0:
-            vitems, result, why = to_vehicle(items, self.ap.geo)
-            if result == ACCEPTED:
-                reply = self.ap.vehicle.set_mission(vitems)
-                if not reply.ok:
-                    result, why = DENIED, reply.text
+        if mt in (0, 1):
+            v = self.ap.vehicle
+            if mt == 0:
+                vitems, result, why = to_vehicle(items, self.ap.geo)
+                reply = v.set_mission(vitems) if result == ACCEPTED else None
+            else:
+                zones, result, why = to_fence(items, self.ap.geo)
+                reply = v.set_fence(zones) if result == ACCEPTED else None
+            if reply is not None and not reply.ok:
+                result, why = DENIED, reply.text
             if result != ACCEPTED:
                 self.ap.statustext(4, why)
                 return self._ack(ch, msg, mt, result)
@@ -246,6 +300,8 @@ class MissionService:
             self.store[t] = []
             if t == 0:
                 self.ap.vehicle.set_mission(())
+            elif t == 1:
+                self.ap.vehicle.set_fence(())
         self._ack(ch, msg, mt, ACCEPTED)
 
     def set_current(self, ch: Any, msg: Any) -> None:
