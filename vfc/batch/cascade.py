@@ -190,6 +190,7 @@ class BatchCascade:
         self._ex2 = [np.empty((2, n)) for _ in range(4)]
         self._ex2r = [tuple(b) for b in self._ex2]
         self._s3r = [tuple(b) for b in self._s3]
+        self._dth_dps = self._s3[3][1:3]  # theta', psi' rows of the attitude law's Phi'
         self._row_cache: dict = {}
         self._trig_own = np.empty((6, n))
         self._b1 = [np.empty(n, dtype=bool) for _ in range(3)]
@@ -310,9 +311,12 @@ class BatchCascade:
         return roll, pitch, limited
 
     # Attitude loop -------------------------------------------------------------------------------------
-    def _attitude(self, x: np.ndarray, trig: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def _attitude(
+        self, x: np.ndarray, trig: np.ndarray | None = None, kin: tuple | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """u2 = J (v - f2), v = -gamma s - xi s^mu + Phi_d'' - d_hat - alpha e' - lambda-dot (attitude.
-        attitude_law); body form Omega' = v, Euler form Omega' = W^-1 (v - W' Omega). Returns (tau_a, s2)."""
+        attitude_law); body form Omega' = v, Euler form Omega' = W^-1 (v - W' Omega). Returns (tau_a, s2).
+        kin: BatchPlant.kin() of this state (a, 1 / c_th, theta', psi', computed here when absent)."""
         p = self.p
         euler, rate = x[6:9], x[9:12]
         e, de, v = self._s3[0], self._s3[1], self._s3[2]
@@ -337,17 +341,21 @@ class BatchCascade:
             (e0, e1), (pq0, pq1), (qq0, qq1), (f0, f1) = self._ex2r
             dphi = self._s3[3]
             dph, dth, dps = self._s3r[3]
-            _div(_ONE, cth, icth)
+            if kin is None:
+                _div(_ONE, cth, icth)
+                _mul(qr, sph, e0)
+                _mul(rr, cph, e1)
+                _add(e0, e1, a)  # q s_ph + r c_ph
+                _mul(qr, cph, e0)
+                _mul(rr, sph, e1)
+                _sub(e0, e1, dth)  # q c_ph - r s_ph
+                _mul(a, icth, dps)
+            else:  # the plant's, from the same operations on the same state (BatchPlant.kin)
+                a, icth, _, _, dth_dps = kin
+                _copyto(self._dth_dps, dth_dps)
             _mul(sth, icth, tth)
-            _mul(qr, sph, e0)
-            _mul(rr, cph, e1)
-            _add(e0, e1, a)  # q s_ph + r c_ph
             _mul(a, tth, t1)
             _add(pr, t1, dph)
-            _mul(qr, cph, e0)
-            _mul(rr, sph, e1)
-            _sub(e0, e1, dth)  # q c_ph - r s_ph
-            _mul(a, icth, dps)
             if not self._all_exact:
                 _copyto(dphi, rate, where=~p.exact)
             _sub(dphi, dref, de)
@@ -599,8 +607,9 @@ class BatchCascade:
         with np.errstate(all="ignore"):
             return self._update(x, trig)
 
-    def _update(self, x: np.ndarray, trig: np.ndarray | None = None) -> np.ndarray:
-        """update() without its errstate: for a caller that holds np.errstate(all="ignore") itself."""
+    def _update(self, x: np.ndarray, trig: np.ndarray | None = None, kin: tuple | None = None) -> np.ndarray:
+        """update() without its errstate: for a caller that holds np.errstate(all="ignore") itself;
+        kin: BatchPlant.kin() of x (the attitude law's shared kinematics terms), computed when absent."""
         p = self.p
         dt = self._dt0
         # Position loop (paper: u_1 law, d_hat_1' = r_1 s_1), then u1 -> (T, phi_d, theta_d).
@@ -634,7 +643,7 @@ class BatchCascade:
         _add(av, target, av)
         _mul(av, dt, target)
         _add(ax, target, ax)
-        tau_a, s2 = self._attitude(x, trig)
+        tau_a, s2 = self._attitude(x, trig, kin)
         _mul(p.att_r, s2, t3)
         _mul(t3, dt, t3)
         _add(self.d2, t3, self.d2)

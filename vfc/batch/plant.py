@@ -31,7 +31,10 @@ _RUNAWAY_0D = np.array(_RUNAWAY)
 
 
 class BatchPlant:
-    """State (16, N) in the order of vfc.plant.state; advances every vehicle by one fixed RK4 step."""
+    """State (16, N) in the order of vfc.plant.state; advances every vehicle by one fixed RK4 step.
+
+    The state is written by the plant only (x, its next-state buffer and the stage states are its own):
+    that is what makes the zero-disturbance shortcuts of `_f` exact (see `_zero_dist`)."""
 
     def __init__(self, p: BatchParams, x0: np.ndarray) -> None:
         n = p.n
@@ -49,10 +52,12 @@ class BatchPlant:
         self.lost_at = np.full(n, np.nan)  # s; NaN: never lost
         self._any_lost = False
         self._k = [np.empty_like(self.x) for _ in range(4)]
-        self._xs = np.empty_like(self.x)
+        self._xs = np.empty_like(self.x)  # stage state (rows 3:16: _f never reads the position)
         self._trig = np.empty((6, n))  # sin, cos of a stage's Euler angles
         self._trig0 = np.empty((6, n))  # sin, cos of the current state's (trig())
         self._trig_valid = False
+        self._kin2 = np.empty((2, n))  # a = q s_ph + r c_ph, 1 / c_th of the current state (kin())
+        self._kin_valid = False
         self._e2 = np.empty((2, n))
         self._g2 = np.empty((2, n))
         self._q = np.empty((4, n))
@@ -78,11 +83,8 @@ class BatchPlant:
         self._hs: dict = {}
         self._all_ground = bool(np.all(p.ground))
         self._any_ground = bool(np.any(p.ground))
-        # Row views (rotor speeds, z) of the two state buffers (they swap every step), made once.
-        self._rows_a = (self.x, self.x[12:16], self.x[2])
-        self._rows_b = (self._n, self._n[12:16], self._n[2])
         self._neg4 = np.empty((4, n), dtype=bool)
-        self._vcache: dict = {}
+        self._plans: dict = {}
         q, d, e = self._q, self._dir, self._e2
         self._qv = (q[0], q[1], q[2], q[3])
         self._rrv = tuple(self._rr)
@@ -90,6 +92,13 @@ class BatchPlant:
         self._ev = (e[0], e[1])
         self._td0, self._td1, self._td2 = self.torque_dist
         self._neg_kgy = -p.k_gy
+        k1 = self._k[0]
+        # kin(): a, 1 / c_th, and theta', psi' written straight into the first stage's derivative rows.
+        self._kinv = (self._kin2[0], self._kin2[1], k1[7], k1[8], k1[7:9])
+        # The state holds no -0.0 (checked here; the plant's own writes keep it so, see _zero_dist).
+        self._no_neg_zero = not bool(np.any(np.signbit(self.x) & (self.x == 0.0)))
+        self._zero_acc = self._zero_td = self._zero_rotor = self._no_neg_zero
+        self._zero_wind = True
 
     def set_disturbance(
         self,
@@ -106,6 +115,26 @@ class BatchPlant:
         _copyto(self.torque_dist, torque_body_nm / self.p.j3, where=w)
         _copyto(self.rotor_dist, rotor_torque_nm, where=w)
         _copyto(self.wind, wind_enu_mps, where=w)
+        self._zero_dist()
+
+    def _zero_dist(self) -> None:
+        """Which held disturbances are zero for the whole batch, so that `_f` can leave their terms out
+        with the same result.
+
+        wind: v - 0.0 == v for every float (also -0.0, NaN), so with every wind entry +0.0 the
+        air-relative velocity is the velocity itself.
+        D1, body torque / J, d_i: a + 0.0 == a for every float but a == -0.0 (the sum is +0.0), so
+        leaving a zero term out can only turn a +0.0 derivative entry into -0.0. A derivative entry
+        reaches the state only through x + h k (the stages and the RK4 sum), and with x never -0.0 both
+        give the same x + h k: x != 0 absorbs a zero, +0.0 + -0.0 == +0.0 + +0.0 == +0.0. The state
+        never holds -0.0 (checked at start; the plant writes it only as x + h k, which is -0.0 only
+        when both terms are, a copy of itself, or +0.0), so the shortcut is exact for the state, and
+        the derivative is read by nothing else."""
+        ok = self._no_neg_zero
+        self._zero_acc = ok and not _nnz(self.acc_dist)
+        self._zero_td = ok and not _nnz(self.torque_dist)
+        self._zero_rotor = ok and not _nnz(self.rotor_dist)
+        self._zero_wind = not _nnz(self.wind) and not bool(np.signbit(self.wind).any())
 
     def trig(self) -> np.ndarray:
         """sin and cos of the current state's Euler angles, (6, N): rows sin(phi, theta, psi), cos(phi,
@@ -116,27 +145,60 @@ class BatchPlant:
             self._trig_valid = True
         return self._trig0
 
-    def _views(self, arr: np.ndarray, kind: str) -> tuple:
-        """The row views _f reads or writes of one of the plant's own buffers, made once: a slice costs
-        as much as a small ufunc call (the buffers live as long as the plant, so their ids are stable)."""
-        key = (id(arr), kind)
-        v = self._vcache.get(key)
-        if v is None:
-            a = arr
-            if kind == "x":  # stage state
-                v = (a[3:6], a[6:9], a[9], a[10], a[11], a[12:16])
-                v += (a[12], a[13], a[14], a[15])
-            elif kind == "out":  # derivative
-                v = (a[0:3], a[3:6], a[5], a[6], a[7], a[8], a[9], a[10], a[11], a[12:16])
-            else:  # trig: sin (phi, theta, psi), cos (phi, theta, psi)
-                v = (a[0:3], a[3:6], a[0], a[1], a[3], a[4], a[2], a[5])
-            self._vcache[key] = (arr, v)  # arr kept: its id stays its own
-        else:
-            v = v[1]
-        return v
+    def kin(self) -> tuple:
+        """Terms of the exact Euler kinematics of the current state that the plant's first RK4 stage
+        and the attitude law compute with the same float operations (PAPER-NOTES 6): a = q s_ph + r c_ph,
+        1 / c_th, theta' = q c_ph - r s_ph, psi' = a / c_th (the last two as rows 7, 8 of the first
+        stage's derivative, and as that (2, N) block). Computed once per tick, like trig(); read-only."""
+        if not self._kin_valid:
+            self.trig()
+            xv, _, tv, _ = self._plan(self.x)[1][0]
+            qr, rr_, sph, cph, cth = xv[3], xv[4], tv[2], tv[4], tv[5]
+            a, icth, dth, dps, _ = self._kinv
+            e0, e1 = self._ev
+            _mul(qr, sph, e0)  # q s_ph
+            _mul(rr_, cph, e1)  # r c_ph
+            _add(e0, e1, a)
+            _div(_ONE, cth, icth)
+            _mul(qr, cph, e0)  # q c_ph
+            _mul(rr_, sph, e1)  # r s_ph
+            _sub(e0, e1, dth)
+            _mul(a, icth, dps)
+            self._kin_valid = True
+        return self._kinv
 
-    def _f(self, x: np.ndarray, out: np.ndarray, trig: np.ndarray | None = None) -> None:
-        """out = x' for stage state x (16, N): make_kernel's derivative, column by column (paper's model).
+    def _plan(self, x: np.ndarray) -> tuple:
+        """The row views the four stages of a step read and write, for state buffer x (one of the two
+        that swap every step), made once: a slice costs as much as a small ufunc call."""
+        hit = self._plans.get(id(x))
+        if hit is None or hit[0] is not x:
+
+            def xv(a):  # stage state
+                return (a[3:6], a[6:9], a[9], a[10], a[11], a[12:16], a[12], a[13], a[14], a[15])
+
+            def ov(a):  # derivative
+                return (a[0:3], a[3:6], a[5], a[6], a[7], a[8], a[9], a[10], a[11], a[12:16])
+
+            def tv(a):  # sin (phi, theta, psi), cos (phi, theta, psi)
+                return (a[0:3], a[3:6], a[0], a[1], a[3], a[4], a[2], a[5])
+
+            k1, k2, k3, k4 = self._k
+            xs = self._xs
+            stages = (
+                (xv(x), ov(k1), tv(self._trig0), True),
+                (xv(xs), ov(k2), tv(self._trig), False),
+                (xv(xs), ov(k3), tv(self._trig), False),
+                (xv(xs), ov(k4), tv(self._trig), False),
+            )
+            n = self._n if x is self.x else self.x
+            rows = (x[3:], xs[3:], k1[3:], k2[3:], k3[3:], n[12:16], n[2])
+            hit = self._plans[id(x)] = (x, stages, rows)
+        return hit
+
+    def _f(self, xv: tuple, ov: tuple, tv: tuple, first: bool) -> None:
+        """Derivative of a stage state, make_kernel's, column by column (paper's model), into the
+        derivative rows ov, from the stage state rows xv and its sin / cos rows tv (computed here
+        unless first: the current state's, trig(), with kin()'s terms already in place).
 
         Same float operations in the same order per vehicle as the single-vehicle kernel; the rows of
         the three axes / four rotors that share an operation are computed by one numpy call on a
@@ -144,15 +206,13 @@ class BatchPlant:
         p = self.p
         mul, add, sub = _mul, _add, _sub
         t1 = self._t1
-        vel, ang, pr, qr, rr_, w, w0, w1, w2, w3 = self._views(x, "x")
-        o03, acc, acc2, o6, o7, o8, o9, o10, o11, orot = self._views(out, "out")
+        vel, ang, pr, qr, rr_, w, w0, w1, w2, w3 = xv
+        o03, acc, acc2, o6, o7, o8, o9, o10, o11, orot = ov
+        s03, c03, sph, sth, cph, cth, sps, cps = tv
         _copyto(o03, vel)
-        if trig is None:
-            trig = self._trig
-            s03, c03 = self._views(trig, "trig")[:2]
+        if not first:
             np.sin(ang, s03)
             np.cos(ang, c03)
-        _s, _c, sph, sth, cph, cth, sps, cps = self._views(trig, "trig")
         mul(w, w, self._q)
         q0, q1, q2, q3 = self._qv
         # Thrust from the mixing matrix (paper, [T; tau_a] = M w^2): T/m = b/m sum w_i^2.
@@ -160,8 +220,10 @@ class BatchPlant:
         add(tm, q2, tm)
         add(tm, q3, tm)
         mul(p.bm, tm, tm)
-        # Translational dynamics V' = -g e_z - C_d/m |V| V + T/m R e_z + D1, drag on air-relative V.
-        r = sub(vel, self.wind, self._r)
+        # Translational dynamics V' = -g e_z - C_d/m |V| V + T/m R e_z + D1, drag on air-relative V
+        # (V - wind: V itself when every wind entry is +0.0, and + D1 left out when D1 is all zero:
+        # the same state, see _zero_dist).
+        r = vel if self._zero_wind else sub(vel, self.wind, self._r)
         rr = mul(r, r, self._rr)
         rr0, rr1, rr2 = self._rrv
         kd = add(rr0, rr1, self._kd)  # (r0^2 + r1^2) + r2^2
@@ -184,21 +246,30 @@ class BatchPlant:
         sub(acc2, p.gravity, acc2)
         mul(kd, r, rr)
         sub(acc, rr, acc)
-        add(acc, self.acc_dist, acc)
+        if not self._zero_acc:
+            add(acc, self.acc_dist, acc)
         # Exact ZYX Euler kinematics Phi' = W(Phi) Omega (PAPER-NOTES 6).
-        mul(qr, sph, e0)  # q s_ph
-        mul(rr_, cph, e1)  # r c_ph
-        a = add(e0, e1, self._a)
-        icth = _div(_ONE, cth, self._icth)
-        mul(a, sth, t1)
-        mul(t1, icth, t1)
-        add(pr, t1, o6)
-        mul(qr, cph, e0)  # q c_ph
-        mul(rr_, sph, e1)  # r s_ph
-        sub(e0, e1, o7)
-        mul(a, icth, o8)
+        if first:  # a, 1 / c_th, theta', psi' of this state are kin()'s (theta', psi' already in o7, o8)
+            a, icth = self._kinv[0], self._kinv[1]
+            mul(a, sth, t1)
+            mul(t1, icth, t1)
+            add(pr, t1, o6)
+        else:
+            mul(qr, sph, e0)  # q s_ph
+            mul(rr_, cph, e1)  # r c_ph
+            a = add(e0, e1, self._a)
+            icth = _div(_ONE, cth, self._icth)
+            mul(a, sth, t1)
+            mul(t1, icth, t1)
+            add(pr, t1, o6)
+            mul(qr, cph, e0)  # q c_ph
+            mul(rr_, sph, e1)  # r s_ph
+            sub(e0, e1, o7)
+            mul(a, icth, o8)
         # Rotational dynamics J Omega' = -Omega x J Omega + sum((-1)^i w_i j_r) Omega x e3 + tau_a,
-        # every term divided by J; tau_a from the mixer: l b (w4^2 - w2^2), l b (w3^2 - w1^2), k_m (...).
+        # every term divided by J; tau_a from the mixer: l b (w4^2 - w2^2), l b (w3^2 - w1^2), k_m (...)
+        # (+ the body torque / J, left out when it is all zero: the same state, see _zero_dist).
+        td = not self._zero_td
         wg = add(w1, w3, self._wg)
         sub(wg, w0, wg)
         sub(wg, w2, wg)
@@ -210,7 +281,8 @@ class BatchPlant:
         sub(q3, q1, g)  # q4 - q2
         mul(p.k_lx, g, g)
         add(o9, g, o9)
-        add(o9, self._td0, o9)
+        if td:
+            add(o9, self._td0, o9)
         mul(p.k_jzx, rr_, o10)  # pitch row
         mul(self._neg_kgy, wg, g)  # a - k w == a + (-k) w exactly
         add(o10, g, o10)
@@ -218,7 +290,8 @@ class BatchPlant:
         sub(q2, q0, g)  # q3 - q1
         mul(p.k_ly, g, g)
         add(o10, g, o10)
-        add(o10, self._td1, o10)
+        if td:
+            add(o10, self._td1, o10)
         mul(p.k_jxy, pr, o11)
         mul(o11, qr, o11)
         add(q1, q3, t1)
@@ -226,7 +299,8 @@ class BatchPlant:
         sub(t1, q2, t1)
         mul(p.k_kz, t1, t1)
         add(o11, t1, o11)
-        add(o11, self._td2, o11)
+        if td:
+            add(o11, self._td2, o11)
         # Rotor dynamics j_r w_i' = sat(tau_i) - k_m w_i^2 - c_v w_i + d_i, divided by j_r:
         # w_i' = u_i - w_i (k_m/j_r w_i + c_v/j_r), u_i = (sat(tau_i) + d_i) / j_r held over the step.
         mul(self._kmj4, w, orot)
@@ -255,25 +329,32 @@ class BatchPlant:
             _copyto(ta, tau_cmd)
             _copyto(ta, self._tau_b4, where=tau_cmd < self._tau_b4)
             _copyto(ta, self._tau_h4, where=tau_cmd > self._tau_h4)
-        _add(ta, self.rotor_dist, self._u)
-        _mul(self._u, self._ijr4, self._u)
-        x, xs, n = self.x, self._xs, self._n
+        if self._zero_rotor:  # + d_i left out when every d_i is zero: the same state (_zero_dist)
+            _mul(ta, self._ijr4, self._u)
+        else:
+            _add(ta, self.rotor_dist, self._u)
+            _mul(self._u, self._ijr4, self._u)
+        x, n = self.x, self._n
         k1, k2, k3, k4 = self._k
         hs = self._hs.get(dt)
         if hs is None:  # dt / 2, dt, dt / 6 as 0-d arrays (the same values as the Python floats)
             hs = self._hs[dt] = (np.array(0.5 * dt), np.array(dt), np.array(dt / 6.0))
         h2, h1, h6 = hs
+        _, stages, (xr, xsr, k1r, k2r, k3r, w, z) = self._plan(x)
         f = self._f
-        f(x, k1, self.trig())
-        _mul(k1, h2, xs)
-        _add(x, xs, xs)
-        f(xs, k2)
-        _mul(k2, h2, xs)
-        _add(x, xs, xs)
-        f(xs, k3)
-        _mul(k3, h1, xs)
-        _add(x, xs, xs)
-        f(xs, k4)
+        s1, s2, s3, s4 = stages
+        self.trig()
+        self.kin()
+        f(*s1)
+        _mul(k1r, h2, xsr)  # stage states: rows 3:16 only (_f never reads the position)
+        _add(xr, xsr, xsr)
+        f(*s2)
+        _mul(k2r, h2, xsr)
+        _add(xr, xsr, xsr)
+        f(*s3)
+        _mul(k3r, h1, xsr)
+        _add(xr, xsr, xsr)
+        f(*s4)
         _add(k2, k3, k2)
         _mul(k2, _TWO, k2)
         _add(k1, k2, k1)
@@ -292,9 +373,6 @@ class BatchPlant:
             self._any_lost = True
         self.t += dt
         # Rotors are driven one way only (ESC), so a speed never reverses through zero.
-        buf, w, z = self._rows_a if n is self._rows_a[0] else self._rows_b
-        if buf is not n:
-            w, z = n[12:16], n[2]
         neg = np.less(w, _ZERO, self._neg4)
         if _nnz(neg):
             _copyto(w, _ZERO, where=neg)
@@ -313,3 +391,4 @@ class BatchPlant:
             _copyto(n, x, where=self.lost)
         self.x, self._n = n, x
         self._trig_valid = False
+        self._kin_valid = False

@@ -129,7 +129,9 @@ def simulate_batch(
     any_active = False
     # One errstate for the whole flight (the plant's and the cascade's steps hold their own otherwise).
     step = plant._step
-    update = ctrl._update if type(ctrl).update is BatchCascade.update else ctrl.update
+    cascade = type(ctrl).update is BatchCascade.update
+    update = ctrl._update if cascade else ctrl.update
+    kin = plant.kin
     with np.errstate(all="ignore"):
         for k in range(steps + 1):
             t = k * dt
@@ -146,7 +148,7 @@ def simulate_batch(
                     active = on
                 any_active = bool(_nnz(active))
             x = plant.x
-            cmd = update(x, plant.trig())
+            cmd = update(x, plant.trig(), kin()) if cascade else update(x, plant.trig())
             # A finite sum means every entry is finite (NaN and inf propagate); else check them one by one.
             if math.isfinite(np.add.reduce(cmd, axis=None)) or np.isfinite(cmd).all(axis=0, out=good).all():
                 _copyto(tau, cmd)
