@@ -20,13 +20,24 @@ _LOST_TILT = getattr(_fm, "LOST_TILT_RAD", None)
 _LOST_DIST = getattr(_fm, "LOST_DISTANCE_M", None)
 
 AXES = ("x", "y", "z", "yaw")
+# Rows the accumulator holds before applying their updates at once: at most CHUNK, and a (rows, 4, N)
+# block of at most CHUNK_ELEMENTS (a large batch gains nothing from it, small ones save the call cost).
+CHUNK = 8
+CHUNK_ELEMENTS = 16384
 KEYS = ("settling_time_s", "overshoot_pct", "recovery_time_s")
 
 
 class MetricsAccumulator:
     """Per-vehicle running state of the Table 3 metrics; feed it every telemetry row with `add`."""
 
-    def __init__(self, target: np.ndarray, pulse_s: np.ndarray, tau_h: np.ndarray, tau_b: np.ndarray):
+    def __init__(
+        self,
+        target: np.ndarray,
+        pulse_s: np.ndarray,
+        tau_h: np.ndarray,
+        tau_b: np.ndarray,
+        chunk: int | None = None,
+    ):
         self.target = np.asarray(target, dtype=float)  # (4, N): x_d, y_d, z_d, yaw_d
         n = self.target.shape[1]
         self.pulse_s = np.broadcast_to(np.asarray(pulse_s, dtype=float), (n,))
@@ -52,18 +63,8 @@ class MetricsAccumulator:
         self.min_app = np.full(n, np.inf)
         self.within = np.ones(n, dtype=bool)
         self.control_lost = np.full(n, np.nan)  # s, NaN: never
-        self._err = np.empty((4, n))
-        self._abs = np.empty((4, n))
-        self._k1 = np.empty((4, n), dtype=np.int64)
         self._last_pre1 = np.zeros((4, n), dtype=np.int64)  # last_out_pre + 1
         self._last_post1 = np.zeros((4, n), dtype=np.int64)
-        self._out = np.empty((4, n), dtype=bool)
-        self._sat4 = np.empty((4, n), dtype=bool)
-        self._sat4b = np.empty((4, n), dtype=bool)
-        self._g1 = np.empty(n, dtype=bool)
-        self._d2 = np.empty(n)
-        self._tilt = np.empty((2, n))
-        self._tmax = np.empty(n)
         self._tau_h4 = np.ascontiguousarray(np.broadcast_to(self.tau_h, (4, n)))
         self._tau_b4 = np.ascontiguousarray(np.broadcast_to(self.tau_b, (4, n)))
         self._peak_cmd4 = np.full((4, n), -np.inf)
@@ -77,10 +78,24 @@ class MetricsAccumulator:
         self._pulse_first = float(finite.min()) if full else -np.inf
         self._pulse_last = float(finite.max()) if finite.size else -np.inf
         self._all_pre_rows = 0  # rows with every vehicle before its pulse (added to pre_count in finish)
-        self._e3 = self._err[:3]
-        self._target3 = self.target[:3]
-        self._tilt01 = (self._tilt[0], self._tilt[1])
-        self._d2ok = np.empty(n, dtype=bool)
+        # The chunk of rows not yet applied, and its work buffers (see add and _flush).
+        if chunk is None:
+            chunk = min(CHUNK, CHUNK_ELEMENTS // (4 * max(n, 1)))
+        c = self._chunk = max(1, int(chunk))
+        self._j = 0  # rows held
+        self._k0 = 0  # index of the first
+        self._regime = 0
+        self._lost_rows = False
+        self._cy, self._ccmd, self._capp = (np.empty((c, 4, n)) for _ in range(3))
+        self._ctilt, self._cat = np.empty((c, 2, n)), np.empty((c, 2, n))
+        self._ct = np.empty(c)
+        self._ramp = np.arange(1, c + 1, dtype=np.int64).reshape(c, 1, 1)  # k + 1 - k0 of each row
+        self._cerr, self._cabs = np.empty((c, 4, n)), np.empty((c, 4, n))
+        self._ce3 = np.empty((c, 3, n))
+        self._cd2, self._ctmax = np.empty((c, n)), np.empty((c, n))
+        self._cg, self._cg2, self._cpre = (np.empty((c, n), dtype=bool) for _ in range(3))
+        self._cout, self._csat, self._csatb = (np.empty((c, 4, n), dtype=bool) for _ in range(3))
+        self._ck1 = np.empty((c, 4, n), dtype=np.int64)
 
     def add(
         self,
@@ -91,7 +106,11 @@ class MetricsAccumulator:
         tilt: np.ndarray | None = None,
     ) -> None:
         """One row: time t (s), responses y (4, N) as (x, y, z, yaw), torques (4, N) commanded and
-        applied, tilt (2, N) roll and pitch (for the loss-of-control time)."""
+        applied, tilt (2, N) roll and pitch (for the loss-of-control time).
+
+        The row is copied into a chunk of up to `chunk` rows, and the chunk's updates are made by one
+        numpy call each on the (rows, 4, N) block (`_flush`): every update is an elementwise test, an
+        integer count or a max / min, so applying it to the rows at once gives what row by row gave."""
         k = self.count
         if k == 0:
             self._t0 = t
@@ -103,66 +122,89 @@ class MetricsAccumulator:
                 d = self.target[:3] - self.y0[:3]
                 span = (d[0] ** 2 + d[1] ** 2 + d[2] ** 2) ** 0.5
                 self.lost_limit = (span + _LOST_DIST) ** 2
-        if _LOST_TILT is not None and tilt is not None:
-            # control_lost_at: first row flipped past 90 deg or flown LOST_DISTANCE_M beyond the span.
-            e = self._e3
-            np.subtract(y[:3], self._target3, e)
-            np.multiply(e, e, e)
-            d2 = np.add.reduce(e, axis=0, out=self._d2)  # (e0^2 + e1^2) + e2^2
-            np.abs(tilt, self._tilt)
-            tmax = np.maximum(*self._tilt01, out=self._tmax)
-            gone = np.greater(tmax, _LOST_TILT, self._g1)
-            np.logical_or(gone, np.greater(d2, self.lost_limit, self._d2ok), gone)
-            if _nnz(gone):
-                _copyto(self.control_lost, t, where=gone & np.isnan(self.control_lost))
-        self._times.append(t)
-        err, out = self._err, self._out
-        np.subtract(y, self.target, err)
-        np.greater(np.abs(err, self._abs), self.band, out)
         # pre: row before the pulse (its index below the first one at or after the pulse), per vehicle;
-        # the same for every vehicle while t is before the earliest or at / after the latest pulse.
-        all_pre = t < self._pulse_first
-        none_pre = not (t < self._pulse_last)
-        pre = None if all_pre or none_pre else t < self.pulse_s
-        # last tick outside the band, kept as k + 1 (0: never) by a max: k only grows, and a masked
-        # copy costs as much per element as a sin.
-        # (Skipped when every response is inside its band: the max would keep every entry.)
-        k1 = self._k1
-        outside = _nnz(out)
-        if not none_pre:
-            if all_pre:
-                self._all_pre_rows += 1
-            else:
-                self.pre_count += pre
-            if outside:
-                np.multiply(out if all_pre else out & pre, k + 1, k1)
-                np.maximum(self._last_pre1, k1, out=self._last_pre1)
-            np.multiply(err, self.sign, err)
-            if all_pre:
-                np.fmax(self.over, err, self.over)  # err where err > over (NaN ignored)
-            else:
-                _copyto(self.over, err, where=pre & (err > self.over))
-        if none_pre:
-            if outside:
-                np.multiply(out, k + 1, k1)
-                np.maximum(self._last_post1, k1, out=self._last_post1)
-        elif not all_pre and outside:
-            np.multiply(out & ~pre, k + 1, k1)
-            np.maximum(self._last_post1, k1, out=self._last_post1)
-        # Torque extremes kept per rotor (reduced over the rotors in finish); saturated ticks counted here.
-        sat = np.greater(tau_cmd, self._tau_h4, self._sat4)
-        np.logical_or(sat, np.less(tau_cmd, self._tau_b4, self._sat4b), sat)
-        if _nnz(sat):  # (no tick to count when no rotor of any vehicle is saturated)
-            self.sat_ticks += np.logical_or.reduce(sat, axis=0, out=self._g1)
-        np.maximum(self._peak_cmd4, tau_cmd, out=self._peak_cmd4)
-        np.minimum(self._min_cmd4, tau_cmd, out=self._min_cmd4)
-        np.maximum(self._peak_app4, tau_app, out=self._peak_app4)
-        np.minimum(self._min_app4, tau_app, out=self._min_app4)
+        # the same for every vehicle while t is before the earliest or at / after the latest pulse:
+        # regime 0 every vehicle before, 2 none, 1 per vehicle. A chunk holds rows of one regime.
+        regime = 0 if t < self._pulse_first else 1 if t < self._pulse_last else 2
+        lost = _LOST_TILT is not None and tilt is not None
+        j = self._j
+        if j and (regime != self._regime or lost != self._lost_rows):
+            self._flush()
+            j = 0
+        if j == 0:
+            self._regime, self._lost_rows, self._k0 = regime, lost, k
+        _copyto(self._cy[j], y)
+        _copyto(self._ccmd[j], tau_cmd)
+        _copyto(self._capp[j], tau_app)
+        if lost:
+            _copyto(self._ctilt[j], tilt)
+        self._ct[j] = t
+        self._times.append(t)
         self.count = k + 1
+        self._j = j = j + 1
+        if j == self._chunk:
+            self._flush()
+
+    def _flush(self) -> None:
+        """The metrics updates of the rows held (rows k0 .. k0 + j - 1 of one regime), as row by row:
+        the last row outside the 2 % band before and after the pulse (kept as k + 1, 0: never, by a
+        max), the largest (y - target) sign before it (fmax: NaN ignored), the rows before each
+        vehicle's pulse, the first row control was lost, the saturated-row count, torque extremes."""
+        j = self._j
+        if not j:
+            return
+        self._j = 0
+        k0, regime = self._k0, self._regime
+        y, cmd, app, t = self._cy[:j], self._ccmd[:j], self._capp[:j], self._ct[:j]
+        err = np.subtract(y, self.target, self._cerr[:j])
+        if self._lost_rows:
+            # control_lost_at: first row flipped past 90 deg or flown LOST_DISTANCE_M beyond the span.
+            e = np.multiply(err[:, :3], err[:, :3], self._ce3[:j])
+            d2 = np.add(e[:, 0], e[:, 1], self._cd2[:j])  # (e0^2 + e1^2) + e2^2
+            np.add(d2, e[:, 2], d2)
+            at = np.abs(self._ctilt[:j], self._cat[:j])
+            tmax = np.maximum(at[:, 0], at[:, 1], out=self._ctmax[:j])
+            gone = np.greater(tmax, _LOST_TILT, self._cg[:j])
+            np.logical_or(gone, np.greater(d2, self.lost_limit, self._cg2[:j]), gone)
+            if _nnz(gone):
+                new = gone.any(axis=0) & np.isnan(self.control_lost)
+                self.control_lost[new] = t[gone.argmax(axis=0)[new]]
+        out = np.greater(np.abs(err, self._cabs[:j]), self.band, self._cout[:j])
+        # (the band updates skipped when every response is inside its band: the max keeps every entry)
+        outside = _nnz(out)
+        k1 = np.multiply(out, self._ramp[:j] + k0, self._ck1[:j]) if outside else None
+        if regime == 0:
+            self._all_pre_rows += j
+            if outside:
+                np.maximum(self._last_pre1, np.maximum.reduce(k1, axis=0), out=self._last_pre1)
+        elif regime == 1:
+            pre = np.less(t[:, None], self.pulse_s, self._cpre[:j])
+            self.pre_count += np.add.reduce(pre, axis=0, dtype=np.int64)
+            if outside:
+                pre3 = pre[:, None, :]
+                np.maximum(self._last_pre1, np.maximum.reduce(k1 * pre3, axis=0), out=self._last_pre1)
+                np.maximum(self._last_post1, np.maximum.reduce(k1 * ~pre3, axis=0), out=self._last_post1)
+        elif outside:
+            np.maximum(self._last_post1, np.maximum.reduce(k1, axis=0), out=self._last_post1)
+        if regime != 2:
+            np.multiply(err, self.sign, err)
+            if regime == 1:  # rows after a vehicle's pulse do not count for it
+                err = np.where(pre[:, None, :], err, -np.inf)
+            np.fmax(self.over, np.fmax.reduce(err, axis=0), self.over)  # NaN ignored
+        # Saturated rows counted; torque extremes kept per rotor (reduced over the rotors in finish).
+        sat = np.greater(cmd, self._tau_h4, self._csat[:j])
+        np.logical_or(sat, np.less(cmd, self._tau_b4, self._csatb[:j]), sat)
+        if _nnz(sat):  # (no row to count when no rotor of any vehicle is saturated)
+            self.sat_ticks += np.add.reduce(np.logical_or.reduce(sat, axis=1), axis=0, dtype=np.int64)
+        np.maximum(self._peak_cmd4, np.maximum.reduce(cmd, axis=0), out=self._peak_cmd4)
+        np.minimum(self._min_cmd4, np.minimum.reduce(cmd, axis=0), out=self._min_cmd4)
+        np.maximum(self._peak_app4, np.maximum.reduce(app, axis=0), out=self._peak_app4)
+        np.minimum(self._min_app4, np.minimum.reduce(app, axis=0), out=self._min_app4)
 
     def finish(self) -> dict[str, np.ndarray]:
         """Flat arrays, one per metric: '<axis>.<key>' (NaN where flight_metrics says None), torque
         entries 'torque.<key>', Table 3 rows 'table3.<row>' (bool) and 'pass' (bool)."""
+        self._flush()
         n_rows = self.count
         if n_rows == 0:
             raise ValueError("no rows were added")
