@@ -29,12 +29,13 @@ _ONE = np.array(1.0)
 _NEG_ONE = np.array(-1.0)
 
 
-def wrap_pi(a: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-    """Angle wrapped to [-pi, pi): (a + pi) mod 2 pi - pi, as filters.wrap_pi. When every a + pi is
-    already in [0, 2 pi) the remainder is that value exactly (fmod), so it is skipped."""
+def wrap_pi(a: np.ndarray, out: np.ndarray | None = None, tmp: np.ndarray | None = None) -> np.ndarray:
+    """Angle wrapped to [-pi, pi): (a + pi) mod 2 pi - pi, as filters.wrap_pi. When every |a| < 3, every
+    a + pi is in (0.14, 6.15), inside [0, 2 pi), where the remainder is that value exactly (fmod), so
+    it is skipped (one reduce of |a| instead of a min and a max). tmp: scratch of a's shape (not a)."""
+    big = np.maximum.reduce(np.abs(a, tmp), axis=None)
     out = _add(a, _PI, out)
-    lo, hi = np.minimum.reduce(out, axis=None), np.maximum.reduce(out, axis=None)
-    if not (lo >= 0.0 and hi < _TWO_PI):  # NaN goes to the remainder too
+    if not big < 3.0:  # NaN goes to the remainder too
         np.remainder(out, _TWO_PI_0D, out)
     return _sub(out, _PI, out)
 
@@ -143,6 +144,7 @@ class _Rows4:
             "antiwindup",
         ):
             setattr(self, name, np.ascontiguousarray(np.broadcast_to(getattr(p, name), (4, p.n))))
+        self.neg_jr = -self.jr
 
 
 class BatchCascade:
@@ -175,6 +177,20 @@ class BatchCascade:
         self._any_aw = bool(p.antiwindup.any())
         self._all_aw = bool(p.antiwindup.all())
         self.r4 = _Rows4(p)
+        # (3, N) and (2, N) blocks of per-vehicle constants: numpy's same-shape path costs half of a
+        # broadcast (the same values).
+        r3 = lambda a: np.ascontiguousarray(np.broadcast_to(a, (3, n)))  # noqa: E731
+        self._wn2_3, self._zwn2_3 = r3(p.wn2), r3(p.zwn2)
+        self._sc_psi = np.stack([self.sps, self.cps])  # s_psi_d, c_psi_d
+        self._cs_psi = np.stack([self.cps, self.sps])
+        self._p2 = [np.empty((2, n)) for _ in range(2)]
+        self._c3 = np.empty((3, n))
+        self._c3r = tuple(self._c3)
+        self._p2r = [tuple(b) for b in self._p2]
+        self._u1own = np.empty((3, n))  # u1 of another law (BatchPID), copied: rows contiguous
+        self._u1own_xy, self._u1own_rows = self._u1own[0:2], tuple(self._u1own)
+        self._v2 = np.empty((3, n))
+        self._v2r = tuple(self._v2)
         self._no_ff = ~p.feedforward if not p.feedforward.all() else None
         self._any_clip = bool(p.alloc_clip.any())
         self._zero3 = np.zeros((3, n))
@@ -182,6 +198,7 @@ class BatchCascade:
         self._gz[2] = p.gravity
         self._s3 = [np.empty((3, n)) for _ in range(4)]
         self._u1_rows = tuple(self._s3[2])
+        self._u1_xy = self._s3[2][0:2]
         self._target = self._s3[0]  # the attitude command filter's target (after the position loop)
         self._rp_rows = (self._target[0], self._target[1])
         self._s4 = [np.empty((4, n)) for _ in range(8)]
@@ -231,17 +248,14 @@ class BatchCascade:
         f1 = -g e_z - C_d/m |V| V. Returns (u1 (3, N) m/s^2, s1)."""
         p = self.p
         e, de, u = self._s3[0], self._s3[1], self._s3[2]
-        t1 = self._s1[0]
         vel = x[3:6]
         _sub(x[0:3], self.pos_d, e)
         _sub(vel, self.vel_d, de)
         s, reach = self._pos(e, de)
-        v0, v1, v2 = self._rows_of(x, (3, 4, 5))
-        kd = _mul(v0, v0, self._s1[1])
-        _mul(v1, v1, t1)
-        _add(kd, t1, kd)
-        _mul(v2, v2, t1)
-        _add(kd, t1, kd)
+        _mul(vel, vel, self._v2)  # (vx vx + vy vy) + vz vz, the squares as one block
+        vv0, vv1, vv2 = self._v2r
+        kd = _add(vv0, vv1, self._s1[1])
+        _add(kd, vv2, kd)
         np.sqrt(kd, kd)
         _mul(p.cdm, kd, kd)
         # u1 = v + P_d'' + kd V (+ g on z) - d_hat
@@ -260,20 +274,18 @@ class BatchCascade:
         p = self.p
         s1 = self._s1
         if u1 is self._s3[2]:  # the position loop's own scratch: limited in place, rows made once
-            ux, uy, uz = self._u1_rows
+            uxy, (ux, uy, uz) = self._u1_xy, self._u1_rows
         else:
-            ux, uy, uz = s1[2], s1[3], s1[4]
-            _copyto(ux, u1[0])
-            _copyto(uy, u1[1])
-            _copyto(uz, u1[2])
+            _copyto(self._u1own, u1)
+            uxy, (ux, uy, uz) = self._u1own_xy, self._u1own_rows
+        (p0, p1), (p00, p01), (p10, p11) = self._p2, self._p2r[0], self._p2r[1]
         limited, cond = self._b1[0], self._b1[1]
         np.less(uz, p.az_min, limited)
         if _nnz(limited):
             _copyto(uz, p.az_min, where=limited)
         h, hmax, k, norm, t = s1[5], s1[6], s1[7], s1[8], s1[9]
-        _mul(ux, ux, h)
-        _mul(uy, uy, t)
-        _add(h, t, h)
+        _mul(uxy, uxy, p0)  # ux ux, uy uy as one (2, N) block (rows of u1: contiguous)
+        _add(p00, p01, h)
         np.sqrt(h, h)
         _mul(uz, p.tan_tilt, hmax)
         np.greater(h, hmax, cond)
@@ -297,15 +309,13 @@ class BatchCascade:
             np.logical_or(limited, cond, limited)
         # roll_d = asin(max(-1, min(1, (ux s_psi - uy c_psi) / norm))), pitch_d = atan2(.., uz).
         roll, pitch = self._rp_rows  # the command filter's target rows
-        _mul(ux, self.sps, roll)
-        _mul(uy, self.cps, t)
-        _sub(roll, t, roll)
+        _mul(uxy, self._sc_psi, p0)  # ux s_psi, uy c_psi
+        _sub(p00, p01, roll)
         _div(roll, norm, roll)
         _clip(roll, _NEG_ONE, _ONE, roll)  # 1 if > 1, -1 if < -1, NaN kept: the float code's clamp
         np.arcsin(roll, roll)
-        _mul(ux, self.cps, pitch)
-        _mul(uy, self.sps, t)
-        _add(pitch, t, pitch)
+        _mul(uxy, self._cs_psi, p1)  # ux c_psi, uy s_psi
+        _add(p10, p11, pitch)
         np.arctan2(pitch, uz, pitch)
         _mul(p.mass, norm, self.thrust)
         return roll, pitch, limited
@@ -325,7 +335,7 @@ class BatchCascade:
             dref = np.where(self._no_ff, 0.0, dref)
             ddref = np.where(self._no_ff, 0.0, ddref)
         _sub(euler, self.att_x, e)
-        wrap_pi(e[2], out=e[2])
+        wrap_pi(e[2], e[2], self._s1[11])
         exact = self._any_exact
         if exact:
             # One contiguous row a call (a strided (2, N) block of trig rows costs more than two rows);
@@ -381,8 +391,8 @@ class BatchCascade:
             _mul(qq1, dth, f1)
             _add(e0, f0, f0)
             _sub(f1, e1, f1)
-            _mul(qr, f0, f0)
-            _mul(rr, f1, f1)
+            qrb = x[10:12]  # q, r: one (2, N) block of the state
+            _mul(qrb, self._ex2[3], self._ex2[3])  # q f0, r f1
             _add(f0, f1, m)
             _sub(v0, m, b0)
             _mul(a, dph, t1)
@@ -393,8 +403,7 @@ class BatchCascade:
             _mul(pq1, dth, f1)  # s_ph t_th dth
             _add(e0, f1, qq0)
             _sub(f0, e1, qq1)
-            _mul(qr, qq0, qq0)
-            _mul(rr, qq1, qq1)
+            _mul(qrb, self._ex2[2], self._ex2[2])  # q qq0, r qq1
             _add(qq0, qq1, m)
             _mul(m, icth, m)
             _sub(v2, m, b2)
@@ -422,27 +431,22 @@ class BatchCascade:
         _sub(wg, w0, wg)
         _sub(wg, w2, wg)
         _mul(p.jr, wg, wg)  # sum (-1)^i w_i j_r
-        # tau_a = J Omega'_des - (-Omega x J Omega + wg Omega x e3)
+        # tau_a = J Omega'_des - (-Omega x J Omega + wg Omega x e3): the three c rows, then one block
         tau = self.torque_d
-        tau0, tau1, tau2 = self._tau_rows
-        dw0, dw1, dw2 = self._s3r[1] if dw is self._s3[1] else self._s3r[2] if dw is self._s3[2] else dw
-        c = s1[2]
-        _mul(p.jyz, qr, c)
-        _mul(c, rr, c)
+        c3 = self._c3
+        c0, c1, c2 = self._c3r
+        _mul(p.jyz, qr, c0)
+        _mul(c0, rr, c0)
         _mul(wg, qr, t)
-        _add(c, t, c)
-        _mul(p.jx, dw0, tau0)
-        _sub(tau0, c, tau0)
-        _mul(p.jzx, pr, c)
-        _mul(c, rr, c)
+        _add(c0, t, c0)
+        _mul(p.jzx, pr, c1)
+        _mul(c1, rr, c1)
         _mul(wg, pr, t)
-        _sub(c, t, c)
-        _mul(p.jy, dw1, tau1)
-        _sub(tau1, c, tau1)
-        _mul(p.jxy, pr, c)
-        _mul(c, qr, c)
-        _mul(p.jz, dw2, tau2)
-        _sub(tau2, c, tau2)
+        _sub(c1, t, c1)
+        _mul(p.jxy, pr, c2)
+        _mul(c2, qr, c2)
+        _mul(p.j3, dw, tau)  # (J_x, J_y, J_z) Omega'_des
+        _sub(tau, c3, tau)
         return tau, s
 
     # Allocation ----------------------------------------------------------------------------------------
@@ -547,9 +551,8 @@ class BatchCascade:
         _add(e, s, s)
         _mul(p.km, w, gam)
         _add(gam, p.cv, gam)
-        np.negative(gam, gam)
         _mul(gam, w, gam)
-        _div(gam, p.jr, gam)
+        _div(gam, p.neg_jr, gam)  # -(k_m w + c_v) w / j_r: (-a) w / j == a w / (-j) exactly
         _sub(gam, d, gam)
         _mul(p.kappa, e, t)
         _add(gam, t, gam)
@@ -568,7 +571,8 @@ class BatchCascade:
         # Observer and integrator (anti-windup: observer on sat(tau), integration stops when saturated
         # in the direction e asks).
         drive = s4[6]
-        _copyto(drive, tau)
+        if not self._all_aw_ordered:
+            _copyto(drive, tau)
         if self._any_aw:
             hi, lo, stop = self._b4
             np.greater(tau, p.tau_h, hi)
@@ -577,7 +581,7 @@ class BatchCascade:
                 np.logical_and(hi, p.antiwindup, hi)
                 np.logical_and(lo, p.antiwindup, lo)
             if self._all_aw_ordered:  # the same as the two masked copies when tau_b <= tau_h
-                _clip(drive, p.tau_b, p.tau_h, drive)
+                _clip(tau, p.tau_b, p.tau_h, drive)
             else:
                 _copyto(drive, p.tau_h, where=hi)
                 _copyto(drive, p.tau_b, where=lo)
@@ -633,11 +637,11 @@ class BatchCascade:
             _copyto(target[0], roll_d)
             _copyto(target[1], pitch_d)
         _sub(self.yaw_d, ax[2], target[2])
-        wrap_pi(target[2], out=target[2])
+        wrap_pi(target[2], target[2], self._s1[11])
         _add(ax[2], target[2], target[2])
         _sub(target, ax, target)
-        _mul(p.wn2, target, aa)
-        _mul(p.zwn2, av, target)
+        _mul(self._wn2_3, target, aa)
+        _mul(self._zwn2_3, av, target)
         _sub(aa, target, aa)
         _mul(aa, dt, target)
         _add(av, target, av)

@@ -92,6 +92,10 @@ class BatchPlant:
         self._ev = (e[0], e[1])
         self._td0, self._td1, self._td2 = self.torque_dist
         self._neg_kgy = -p.k_gy
+        self._q01, self._q23 = q[0:2], q[2:4]
+        self._lq = np.empty((2, n))
+        self._lqv = (self._lq[0], self._lq[1])
+        self._kl2 = np.stack([p.k_ly, p.k_lx])
         k1 = self._k[0]
         # kin(): a, 1 / c_th, and theta', psi' written straight into the first stage's derivative rows.
         self._kinv = (self._kin2[0], self._kin2[1], k1[7], k1[8], k1[7:9])
@@ -274,22 +278,22 @@ class BatchPlant:
         sub(wg, w0, wg)
         sub(wg, w2, wg)
         g = self._g2[0]
+        # the mixer terms of both rows as one (2, N) block: [q3 - q1, q4 - q2] times [l b / J_y, l b / J_x]
+        lq = sub(self._q23, self._q01, self._lq)
+        mul(self._kl2, lq, lq)
+        lq_p, lq_r = self._lqv
         mul(p.k_jyz, rr_, o9)  # roll row
         mul(p.k_gx, wg, g)
         add(o9, g, o9)
         mul(o9, qr, o9)
-        sub(q3, q1, g)  # q4 - q2
-        mul(p.k_lx, g, g)
-        add(o9, g, o9)
+        add(o9, lq_r, o9)  # + l b / J_x (q4 - q2)
         if td:
             add(o9, self._td0, o9)
         mul(p.k_jzx, rr_, o10)  # pitch row
         mul(self._neg_kgy, wg, g)  # a - k w == a + (-k) w exactly
         add(o10, g, o10)
         mul(o10, pr, o10)
-        sub(q2, q0, g)  # q3 - q1
-        mul(p.k_ly, g, g)
-        add(o10, g, o10)
+        add(o10, lq_p, o10)  # + l b / J_y (q3 - q1)
         if td:
             add(o10, self._td1, o10)
         mul(p.k_jxy, pr, o11)

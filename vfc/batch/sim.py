@@ -116,7 +116,7 @@ def simulate_batch(
     acc = MetricsAccumulator(target, t_on, p.tau_h, p.tau_b)
     history = np.empty((steps + 1, len(COLUMNS), n)) if record else None
     last_good = np.zeros((4, n))
-    tau = np.empty((4, n))
+    tau_held = np.empty((4, n))
     ta = np.empty((4, n))
     good = np.empty(n, dtype=bool)
     bad_count = np.zeros(n, dtype=np.int64)
@@ -151,11 +151,12 @@ def simulate_batch(
             cmd = update(x, plant.trig(), kin()) if cascade else update(x, plant.trig())
             # A finite sum means every entry is finite (NaN and inf propagate); else check them one by one.
             if math.isfinite(np.add.reduce(cmd, axis=None)) or np.isfinite(cmd).all(axis=0, out=good).all():
-                _copyto(tau, cmd)
+                tau = cmd  # (the controller's buffer: not written again before its next update)
                 _copyto(last_good, cmd)
             else:  # NaN never reaches the plant
                 np.isfinite(cmd).all(axis=0, out=good)
                 bad_count += ~good
+                tau = tau_held
                 _copyto(tau, np.where(good, cmd, last_good))
                 _copyto(last_good, tau)
             if record:
