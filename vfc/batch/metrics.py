@@ -96,6 +96,7 @@ class MetricsAccumulator:
         self._cg, self._cg2, self._cpre = (np.empty((c, n), dtype=bool) for _ in range(3))
         self._cout, self._csat, self._csatb = (np.empty((c, 4, n), dtype=bool) for _ in range(3))
         self._ck1 = np.empty((c, 4, n), dtype=np.int64)
+        self._chi, self._clo, self._csat1 = np.empty((4, n)), np.empty((4, n)), np.empty((4, n), dtype=bool)
 
     def add(
         self,
@@ -191,13 +192,19 @@ class MetricsAccumulator:
             if regime == 1:  # rows after a vehicle's pulse do not count for it
                 err = np.where(pre[:, None, :], err, -np.inf)
             np.fmax(self.over, np.fmax.reduce(err, axis=0), self.over)  # NaN ignored
-        # Saturated rows counted; torque extremes kept per rotor (reduced over the rotors in finish).
-        sat = np.greater(cmd, self._tau_h4, self._csat[:j])
-        np.logical_or(sat, np.less(cmd, self._tau_b4, self._csatb[:j]), sat)
-        if _nnz(sat):  # (no row to count when no rotor of any vehicle is saturated)
+        # Torque extremes kept per rotor (reduced over the rotors in finish); saturated rows counted,
+        # row by row only unless the chunk's extremes are inside [tau_b, tau_h] (then no row is
+        # saturated; a NaN extreme, which could hide one, fails the test too).
+        hi = np.maximum.reduce(cmd, axis=0, out=self._chi)
+        lo = np.minimum.reduce(cmd, axis=0, out=self._clo)
+        size = hi.size
+        inside = _nnz(np.less_equal(hi, self._tau_h4, self._csat1)) == size
+        if not (inside and _nnz(np.greater_equal(lo, self._tau_b4, self._csat1)) == size):
+            sat = np.greater(cmd, self._tau_h4, self._csat[:j])
+            np.logical_or(sat, np.less(cmd, self._tau_b4, self._csatb[:j]), sat)
             self.sat_ticks += np.add.reduce(np.logical_or.reduce(sat, axis=1), axis=0, dtype=np.int64)
-        np.maximum(self._peak_cmd4, np.maximum.reduce(cmd, axis=0), out=self._peak_cmd4)
-        np.minimum(self._min_cmd4, np.minimum.reduce(cmd, axis=0), out=self._min_cmd4)
+        np.maximum(self._peak_cmd4, hi, out=self._peak_cmd4)
+        np.minimum(self._min_cmd4, lo, out=self._min_cmd4)
         np.maximum(self._peak_app4, np.maximum.reduce(app, axis=0), out=self._peak_app4)
         np.minimum(self._min_app4, np.minimum.reduce(app, axis=0), out=self._min_app4)
 
