@@ -185,6 +185,9 @@ class BatchCascade:
         self._cs_psi = np.stack([self.cps, self.sps])
         self._p2 = [np.empty((2, n)) for _ in range(2)]
         self._c3 = np.empty((3, n))
+        self._rpp = np.empty((2, n))  # tau_roll / (2 l b), tau_pitch / (2 l b)
+        self._rpp_rows = tuple(self._rpp)
+        self._inv_2lb2 = np.stack([p.inv_2lb, p.inv_2lb])
         self._c3r = tuple(self._c3)
         self._p2r = [tuple(b) for b in self._p2]
         self._u1own = np.empty((3, n))  # u1 of another law (BatchPID), copied: rows contiguous
@@ -240,6 +243,7 @@ class BatchCascade:
         self.torque_d = np.zeros((3, n))  # tau_a asked of the allocation, N m
         self._tau_rows = tuple(self.torque_d)
         self.w_d = x[12:16].copy()  # rotor speed setpoints, rad/s
+        self._wd_rows = tuple(self.w_d)
         self.tau_cmd = np.zeros((4, n))  # commanded motor torques, N m
 
     # Position loop -------------------------------------------------------------------------------------
@@ -456,22 +460,22 @@ class BatchCascade:
         p = self.p
         s1, s4 = self._s1, self._s4
         top = p.wsq_max
-        c, r, pp, y = s1[0], s1[1], s1[2], s1[3]
+        c, y = s1[0], s1[3]
+        r, pp = self._rpp_rows
         _mul(thrust, p.inv_4b, c)
-        _mul(tau_a[0], p.inv_2lb, r)
-        _mul(tau_a[1], p.inv_2lb, pp)
+        _mul(tau_a[0:2], self._inv_2lb2, self._rpp)  # roll, pitch shares as one (2, N) block
         _mul(tau_a[2], p.inv_4km, y)
         rp, yw, q = s4[0], s4[1], self.w_d
-        np.negative(pp, rp[0])
-        np.negative(r, rp[1])
-        _copyto(rp[2], pp)
-        _copyto(rp[3], r)
-        np.negative(y, yw[0])
-        _copyto(yw[1], y)
-        _copyto(yw[2], yw[0])
-        _copyto(yw[3], y)
-        _add(c, rp, q)
-        _add(q, yw, q)
+        # q = (c - p - y, c - r + y, c + p - y, c + r + y) as the float code writes it (= c + rp + yw)
+        q0, q1, q2, q3 = self._wd_rows
+        _sub(c, pp, q0)
+        _sub(q0, y, q0)
+        _sub(c, r, q1)
+        _add(q1, y, q1)
+        _add(c, pp, q2)
+        _sub(q2, y, q2)
+        _add(c, r, q3)
+        _add(q3, y, q3)
         qmin = np.minimum.reduce(q, axis=0, out=s1[4])
         qmax = np.maximum.reduce(q, axis=0, out=s1[5])
         fits = np.greater_equal(qmin, _ZERO, self._b1[0])
@@ -482,6 +486,15 @@ class BatchCascade:
             _copyto(q, clipped, where=p.alloc_clip)
             fits = fits | p.alloc_clip
         if _nnz(fits) != fits.size:
+            # rp = (-p, -r, p, r), yw = (-y, y, -y, y): the roll/pitch and yaw shares of each rotor.
+            np.negative(pp, rp[0])
+            np.negative(r, rp[1])
+            _copyto(rp[2], pp)
+            _copyto(rp[3], r)
+            np.negative(y, yw[0])
+            _copyto(yw[1], y)
+            _copyto(yw[2], yw[0])
+            _copyto(yw[3], y)
             # min(rp), max(rp) as Python's min/max: the first extreme in rotor order.
             lo, hi = s1[4], s1[5]
             _copyto(lo, rp[0])
