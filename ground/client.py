@@ -516,7 +516,8 @@ class Vehicle:
                 if req is not None and req.mission_type == mission_type:
                     if not 0 <= req.seq < len(items):
                         raise MissionError(f"vehicle asked for item {req.seq} of {len(items)}")
-                    mv.send(items[req.seq].to_mavlink(self._mavlink, self.sysid, self.compid, req.seq))
+                    it = items[req.seq]
+                    mv.send(it.to_mavlink(self._mavlink, self.sysid, self.compid, req.seq, mission_type))
                     last_req = req
             if last_req is None and time.monotonic() - sent_count > 1.0:
                 mv.mission_count_send(self.sysid, self.compid, len(items), mission_type)

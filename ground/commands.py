@@ -230,6 +230,10 @@ def _fly(args: argparse.Namespace) -> int:
     return _guard(args, body)
 
 
+def _is_plan(path: str) -> bool:
+    return str(path).endswith(".plan")  # as missionfile.write_mission decides
+
+
 def _mission(args: argparse.Namespace) -> int:
     from ground import missionfile as mf
 
@@ -246,13 +250,20 @@ def _mission(args: argparse.Namespace) -> int:
     def body(v: Vehicle, progress: Progress) -> int:
         if args.action == "clear":
             v.upload_mission([])
-            progress.line("ground mission: cleared")
+            v.upload_mission([], mission_type=1)
+            progress.line("ground mission: cleared the mission and the geofence")
             return 0
         if args.action == "download":
             items = v.download_mission()
-            mf.write_mission(args.file, mf.Mission(tuple(items), v.home()))
-            progress.line(f"ground mission: downloaded {len(items)} items to {args.file}")
+            fence = v.download_mission(mission_type=1)
+            mf.write_mission(args.file, mf.Mission(tuple(items), v.home(), tuple(fence)))
+            kept = " (a WPL file has no geofence: use .plan)" if fence and not _is_plan(args.file) else ""
+            progress.line(f"ground mission: downloaded {len(items)} items and {len(fence)} fence items"
+                          f" to {args.file}{kept}")  # fmt: skip
             return 0
+        if mission.fence:  # the fence first: the vehicle checks the mission's items against it
+            v.upload_mission(list(mission.fence), mission_type=1)
+            progress.line(f"ground mission: uploaded the geofence ({len(mission.fence)} items)")
         items = list(mission.items)
         v.upload_mission(items)
         progress.line(f"ground mission: uploaded {len(items)} items from {args.file}")

@@ -38,8 +38,10 @@ class MissionItem:
     autocontinue: bool = True
     current: bool = False
 
-    def to_mavlink(self, ml: Any, target_system: int, target_component: int, seq: int) -> Any:
-        """The MISSION_ITEM_INT message of this item at position seq (mission_type 0)."""
+    def to_mavlink(
+        self, ml: Any, target_system: int, target_component: int, seq: int, mission_type: int = 0
+    ) -> Any:
+        """The MISSION_ITEM_INT message of this item at position seq (mission_type 0 mission, 1 fence)."""
         if self.frame in GLOBAL_FRAMES:
             x, y = round(self.x * 1e7), round(self.y * 1e7)
         else:
@@ -47,7 +49,7 @@ class MissionItem:
         p1, p2, p3, p4 = self.params
         return ml.MAVLink_mission_item_int_message(
             target_system, target_component, seq, self.frame, self.command, int(self.current),
-            int(self.autocontinue), p1, p2, p3, p4, x, y, float(self.z), 0,
+            int(self.autocontinue), p1, p2, p3, p4, x, y, float(self.z), mission_type,
         )  # fmt: skip
 
     @classmethod
@@ -67,10 +69,17 @@ class MissionItem:
 
 @dataclass(frozen=True, slots=True)
 class Mission:
-    """Items to fly and the home position the file gives ((lat, lon, alt AMSL) or None)."""
+    """Items to fly, the home position the file gives ((lat, lon, alt AMSL) or None) and the geofence
+    as fence items (mission type 1: FENCE_POLYGON_VERTEX_* with the vertex count in param 1,
+    FENCE_CIRCLE_* with the radius in param 1; a `.plan`'s `geoFence`)."""
 
     items: tuple[MissionItem, ...]
     home: tuple[float, float, float] | None = None
+    fence: tuple[MissionItem, ...] = ()
+
+
+FENCE_VERTEX = {True: 5001, False: 5002}  # MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION / _EXCLUSION
+FENCE_CIRCLE = {True: 5003, False: 5004}  # MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION / _EXCLUSION
 
 
 def _num(v: Any, where: str) -> float:
@@ -118,7 +127,57 @@ def read_plan(path: str | Path) -> Mission:
     h = None
     if isinstance(home, list) and len(home) == 3:
         h = tuple(_num(v, f"{path}: plannedHomePosition") for v in home)
-    return Mission(tuple(items), h)  # type: ignore[arg-type]
+    return Mission(tuple(items), h, _read_fence(doc.get("geoFence") or {}, path))  # type: ignore[arg-type]
+
+
+def _latlon(v: Any, where: str) -> tuple[float, float]:
+    if not isinstance(v, list) or len(v) < 2:
+        raise FileFormatError(f"{where}: expected [latitude, longitude]")
+    return _num(v[0], where), _num(v[1], where)
+
+
+def _read_fence(fence: Any, path: Path) -> tuple[MissionItem, ...]:
+    """A `.plan`'s geoFence (polygons of [lat, lon] vertices, circles of centre and radius)."""
+    if not isinstance(fence, dict):
+        raise FileFormatError(f"{path}: geoFence must be an object")
+    out: list[MissionItem] = []
+    for i, poly in enumerate(fence.get("polygons") or []):
+        where = f"{path}: geoFence polygon {i}"
+        pts = poly.get("polygon") if isinstance(poly, dict) else None
+        if not isinstance(pts, list) or len(pts) < 3:
+            raise FileFormatError(f"{where}: 'polygon' must list at least 3 [latitude, longitude] vertices")
+        cmd = FENCE_VERTEX[bool(poly.get("inclusion", True))]
+        for v in pts:
+            lat, lon = _latlon(v, where)
+            out.append(MissionItem(cmd, 0, (float(len(pts)), 0.0, 0.0, 0.0), lat, lon, 0.0))
+    for i, c in enumerate(fence.get("circles") or []):
+        where = f"{path}: geoFence circle {i}"
+        circle = c.get("circle") if isinstance(c, dict) else None
+        if not isinstance(circle, dict):
+            raise FileFormatError(f"{where}: expected {{'circle': {{'center': [lat, lon], 'radius': m}}}}")
+        lat, lon = _latlon(circle.get("center"), where)
+        radius = _num(circle.get("radius"), where)
+        cmd = FENCE_CIRCLE[bool(c.get("inclusion", True))]
+        out.append(MissionItem(cmd, 0, (radius, 0.0, 0.0, 0.0), lat, lon))
+    return tuple(out)
+
+
+def _write_fence(items: tuple[MissionItem, ...]) -> dict:
+    polygons, circles = [], []
+    i = 0
+    while i < len(items):
+        it = items[i]
+        if it.command in (5003, 5004):
+            circles.append({"circle": {"center": [it.x, it.y], "radius": it.params[0]},
+                            "inclusion": it.command == 5003, "version": 1})  # fmt: skip
+            i += 1
+            continue
+        n = max(1, int(it.params[0])) if math.isfinite(it.params[0]) else 1
+        group = items[i : i + n]
+        vertices = [[g.x, g.y] for g in group]
+        polygons.append({"inclusion": it.command == 5001, "polygon": vertices, "version": 1})
+        i += len(group)
+    return {"circles": circles, "polygons": polygons, "version": 2}
 
 
 def write_plan(path: str | Path, mission: Mission) -> None:
@@ -139,7 +198,7 @@ def write_plan(path: str | Path, mission: Mission) -> None:
     home = list(mission.home) if mission.home is not None else [0.0, 0.0, 0.0]
     doc = {
         "fileType": "Plan",
-        "geoFence": {"circles": [], "polygons": [], "version": 2},
+        "geoFence": _write_fence(mission.fence),
         "groundStation": "vfc ground",
         "mission": {
             "cruiseSpeed": 1.5,

@@ -174,6 +174,37 @@ def test_mission_plan_and_wpl_upload_download_and_fly(vehicle_url, tmp_path):
     assert ground("mission", "clear", "--connect", vehicle_url) == 0
 
 
+def test_mission_plan_with_a_geofence_goes_up_first_and_comes_back(vehicle_url, tmp_path):
+    v = look(vehicle_url)
+    try:
+        lat, lon, alt = v.home()
+    finally:
+        v.close()
+    plan = tmp_path / "f.plan"
+    _plan(plan, (lat, lon, alt))
+    doc = json.loads(plan.read_text())
+    d = 20.0 / 111320.0  # about 20 m
+    corners = [[lat - d, lon - 2 * d], [lat - d, lon + 2 * d], [lat + d, lon + 2 * d], [lat + d, lon - 2 * d]]
+    doc["geoFence"]["polygons"] = [{"inclusion": True, "version": 1, "polygon": corners}]
+    plan.write_text(json.dumps(doc))
+    assert ground("mission", "upload", plan.as_posix(), "--connect", vehicle_url) == 0
+    back = tmp_path / "back.plan"
+    assert ground("mission", "download", back.as_posix(), "--connect", vehicle_url) == 0
+    got = missionfile.read_plan(back)
+    assert [it.command for it in got.fence] == [5001] * 4 and len(got.items) == 3
+    sent = missionfile.read_plan(plan).fence
+    for a, b in zip(got.fence, sent):
+        assert (a.x, a.y) == pytest.approx((b.x, b.y), abs=1e-7)
+    # A mission leaving the fence is refused by the vehicle, and the tool says so in one line.
+    far = json.loads(plan.read_text())
+    far["mission"]["items"][1]["params"][4] = lat + 2 * d  # about 40 m north: outside
+    plan.write_text(json.dumps(far))
+    assert ground("mission", "upload", plan.as_posix(), "--connect", vehicle_url) == 1
+    assert ground("mission", "clear", "--connect", vehicle_url) == 0
+    assert ground("mission", "download", back.as_posix(), "--connect", vehicle_url) == 0
+    assert missionfile.read_plan(back).fence == () and missionfile.read_plan(back).items == ()
+
+
 def test_disturb_each_kind_is_accepted_and_a_force_pulse_moves_the_vehicle(live, capsys):
     """`ground disturb` (its own process, on the GCS link) while this test watches on the API link."""
     watch = look(live.api_url)

@@ -145,6 +145,33 @@ def test_plan_read_write_round_trip(tmp_path):
         assert (a.command, a.frame, a.x, a.y, a.z) == (b.command, b.frame, b.x, b.y, b.z)
 
 
+def test_plan_geofence_reads_as_fence_items_and_writes_back(tmp_path):
+    doc = json.loads(json.dumps(PLAN))
+    square = [[47.3976, 8.5454], [47.3976, 8.5458], [47.3979, 8.5458], [47.3979, 8.5454]]
+    doc["geoFence"] = {
+        "polygons": [{"inclusion": True, "polygon": square, "version": 1}],
+        "circles": [
+            {"circle": {"center": [47.39775, 8.5456], "radius": 4.5}, "inclusion": False, "version": 1}
+        ],
+        "version": 2,
+    }
+    p = tmp_path / "f.plan"
+    p.write_text(json.dumps(doc))
+    m = missionfile.read_plan(p)
+    assert [it.command for it in m.fence] == [5001] * 4 + [5004]
+    assert all(it.params[0] == 4.0 for it in m.fence[:4]) and m.fence[4].params[0] == 4.5
+    assert [(it.x, it.y) for it in m.fence[:4]] == [tuple(v) for v in square]
+    missionfile.write_plan(tmp_path / "out.plan", m)
+    again = json.loads((tmp_path / "out.plan").read_text())["geoFence"]
+    assert again["polygons"][0]["polygon"] == square and again["polygons"][0]["inclusion"] is True
+    assert again["circles"][0]["circle"] == {"center": [47.39775, 8.5456], "radius": 4.5}
+    assert missionfile.read_plan(tmp_path / "out.plan").fence == m.fence
+    doc["geoFence"]["polygons"][0]["polygon"] = square[:2]
+    p.write_text(json.dumps(doc))
+    with pytest.raises(FileFormatError, match="at least 3"):
+        missionfile.read_plan(p)
+
+
 def test_plan_refuses_complex_items_and_non_plans(tmp_path):
     doc = json.loads(json.dumps(PLAN))
     doc["mission"]["items"].append({"type": "ComplexItem", "complexItemType": "survey"})
