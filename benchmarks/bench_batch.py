@@ -127,9 +127,11 @@ def main() -> None:
         )
     target = 1_000_000
     if 1000 in results:
-        verdict = "met" if results[1000] >= target else "NOT met"
         rate1 = results[1000]
-        print(f"target >= {target:,} vehicle-steps/s at N = 1000, one process: {verdict} ({rate1:,.0f})")
+        print(
+            f"one process alone (for reference; the target is about the whole machine): N = 1000 at "
+            f"{rate1:,.0f} vehicle-steps/s, {rate1 / target:.2f}x of {target:,}"
+        )
     if args.workers > 1:
         rate = _both_cores(args.config, args.mc_n, args.mc_steps, args.workers, args.repeat, args.controller)
         if args.mc_n == 1000:
