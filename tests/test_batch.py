@@ -137,3 +137,32 @@ def test_accumulator_agrees_on_synthetic_series(chunk):
             cols[f"tau_cmd{m + 1}"] = cmd[:, m, i].tolist()
             cols[f"tau{m + 1}"] = app[:, m, i].tolist()
         assert vehicle_dict(res, i) == flight_metrics(cols, ps, tau_h, tau_b), f"case {i}"
+
+
+def test_batch_with_a_nominal_model_equals_sequential_and_differs_from_a_known_vehicle():
+    """A controller built from the nominal vehicle flying another one (model error), both ways."""
+    from vfc.montecarlo import nominal_model
+
+    base = _with(config.load(ROOT / "configs" / "consistent.toml"), SCN_PULSE_T=1.5)
+    cfgs = [
+        _with(base, VEH_MASS=0.9 * base.vehicle.mass * 1.2, VEH_JX=base.vehicle.jx * 1.3),
+        _with(base, VEH_KM=base.vehicle.km * 0.8, SCN_TAU_H=base.scenario.tau_h * 0.6),
+        base,
+    ]
+    models = [nominal_model(c, base) for c in cfgs]
+    assert models[0].vehicle == base.vehicle and models[0].scenario.tau_h == base.scenario.tau_h
+    assert models[1].scenario.pulse_time == 1.5  # the world (scenario) stays the drawn one
+    batch = simulate_batch(cfgs, DURATION, record=True, models=models)
+    known = simulate_batch(cfgs, DURATION, record=True)
+    for i, (c, m) in enumerate(zip(cfgs, models)):
+        r = simulate(c, DURATION, model=m)
+        err = np.max(np.abs(np.array(r.rows) - batch.history[:, :, i]))
+        assert err <= 1e-9, f"vehicle {i}: max |batch - sequential| = {err:g}"
+        cols = {n: r.column(n) for n in r.columns}
+        assert vehicle_dict(batch.metrics, i) == flight_metrics(
+            cols, c.scenario.pulse_time, c.scenario.tau_h, c.scenario.tau_b
+        )
+    # The nominal vehicle flies the same either way; the others do not.
+    assert np.array_equal(batch.history[:, :, 2], known.history[:, :, 2])
+    for i in (0, 1):
+        assert np.max(np.abs(batch.history[:, 1:4, i] - known.history[:, 1:4, i])) > 1e-4

@@ -158,3 +158,23 @@ def test_dask_local_cluster_gives_the_same_results():
     assert local.keys() == remote.keys()
     for k in local:
         np.testing.assert_array_equal(local[k], remote[k], err_msg=k)
+
+
+def test_model_error_mode_builds_each_controller_from_the_nominal_vehicle(tmp_path, capsys):
+    specs = [VarySpec.parse(t) for t in ("VEH_MASS=rel:uniform:0.15,0.2", "SCN_TAU_H=rel:uniform:-0.5,-0.4")]
+    quiet = {"plots": False, "show_progress": False}
+    known = main_run(_base(), specs, 4, 3, tmp_path / "k", 1.5, **quiet)
+    wrong = main_run(_base(), specs, 4, 3, tmp_path / "w", 1.5, **quiet, model="nominal")
+    assert known["model"] == "true" and wrong["model"] == "nominal"
+    rk, rw = (list(csv.DictReader((tmp_path / d / "runs.csv").open())) for d in "kw")
+    assert [r["VEH_MASS"] for r in rk] == [r["VEH_MASS"] for r in rw]  # the same draws
+    assert [r["z.settling_time_s"] for r in rk] != [r["z.settling_time_s"] for r in rw]
+    # The controller of vehicle 2 is the nominal one: equal to flying it with base as the model.
+    cfgs, _ = sample(_base(), specs, 4, 3)
+    alone = simulate_batch([cfgs[2]], 1.5, models=[_base()]).metrics
+    assert float(rw[2]["z.overshoot_pct"]) == alone["z.overshoot_pct"][0]
+    rc = main(["montecarlo", "--config", str(CONS), "--n", "2", "--duration", "0.2", "--out",
+               str(tmp_path / "c"), "--vary", "VEH_MASS=rel:uniform:-0.2,0.2", "--no-plots",
+               "--model", "nominal"])  # fmt: skip
+    assert rc == 0 and "model nominal" in capsys.readouterr().out
+    assert json.loads((tmp_path / "c" / "summary.json").read_text())["model"] == "nominal"

@@ -169,7 +169,8 @@ def _montecarlo(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     try:
         summary = main_run(cfg, specs, args.n, args.seed, Path(args.out), args.duration, chunk=args.chunk,
-                           workers=args.workers, client=client, plots=not args.no_plots, pair=pair)
+                           workers=args.workers, client=client, plots=not args.no_plots, pair=pair,
+                           model=args.model)
     finally:
         if client is not None:
             client.close()
@@ -177,7 +178,8 @@ def _montecarlo(args: argparse.Namespace) -> int:
             cluster.close()
     wall = time.perf_counter() - t0
     rates = summary["table3_pass_rate"]
-    print(f"vfc montecarlo: {summary['n']} vehicles ({summary['controller']}) in {wall:.1f} s; "
+    who = f"{summary['controller']}, model {args.model}"
+    print(f"vfc montecarlo: {summary['n']} vehicles ({who}) in {wall:.1f} s; "
           f"all Table 3 rows met by {summary['pass_rate']:.1%}; lost {summary['lost_rate']:.1%}; "
           f"weakest row {min(rates, key=rates.get)} {min(rates.values()):.1%}; wrote {args.out}/runs.csv, "
           "summary.json" + (f" and {len(summary['plots'])} plots" if summary["plots"] else ""))
@@ -264,6 +266,10 @@ def build_parser() -> argparse.ArgumentParser:
     mc.add_argument("--local-cluster", type=int, default=0, metavar="N", help="start a local Dask cluster")
     mc.add_argument("--map", default=None, metavar="A,B", help="parameters of the pass/fail map")
     mc.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    mc.add_argument("--model", choices=("true", "nominal"), default="true",
+                    help="what each controller is built from: its drawn vehicle (true, default) or the "
+                    "config's nominal one (nominal: mass, inertia, motor constants and torque bounds "
+                    "unknown to the controller)")
     mc.set_defaults(func=_montecarlo)
     return ap
 

@@ -145,11 +145,21 @@ def sample(base: Config, specs: Sequence[VarySpec], n: int, seed: int) -> tuple[
     return cfgs, values
 
 
-def fly_chunk(cfgs: Sequence[Config], duration: float | None, progress=None) -> dict[str, np.ndarray]:
-    """Fly one chunk as a batch; returns flat per-vehicle arrays (metrics, loss time, gate count)."""
+def nominal_model(cfg: Config, base: Config) -> Config:
+    """What a controller designed for `base` knows of a drawn vehicle `cfg`: base's vehicle constants
+    (mass, inertias, rotor and drag constants) and torque bounds; cfg's scenario, gains and the rest."""
+    sc = dataclasses.replace(cfg.scenario, tau_h=base.scenario.tau_h, tau_b=base.scenario.tau_b)
+    return dataclasses.replace(cfg, vehicle=base.vehicle, scenario=sc)
+
+
+def fly_chunk(
+    cfgs: Sequence[Config], duration: float | None, progress=None, models: Sequence[Config] | None = None
+) -> dict[str, np.ndarray]:
+    """Fly one chunk as a batch; returns flat per-vehicle arrays (metrics, loss time, gate count).
+    models: the configs the controllers are built from (default: each vehicle's own)."""
     from vfc.batch import simulate_batch
 
-    r = simulate_batch(cfgs, duration, progress=progress)
+    r = simulate_batch(cfgs, duration, progress=progress, models=models)
     out = dict(r.metrics)
     out["lost_at_s"] = r.lost_at_s
     out["nonfinite_ticks"] = r.nonfinite_ticks
@@ -194,14 +204,20 @@ def run(
     workers: int = 1,
     client=None,
     progress: Progress | None = None,
+    models: Sequence[Config] | None = None,
 ) -> dict[str, np.ndarray]:
-    """Fly all vehicles in chunks: here, in `workers` local processes, or on a dask.distributed client."""
+    """Fly all vehicles in chunks: here, in `workers` local processes, or on a dask.distributed client.
+    models: per vehicle, the config its controller is built from (default: its own)."""
     cfgs = list(cfgs)
     chunks = [cfgs[i : i + chunk] for i in range(0, len(cfgs), chunk)]
+    mlist = None if models is None else list(models)
+    mchunks = [None if mlist is None else mlist[i : i + chunk] for i in range(0, len(cfgs), chunk)]
     if client is not None:
         from dask.distributed import as_completed
 
-        futures = [client.submit(fly_chunk, c, duration, pure=False) for c in chunks]
+        futures = [
+            client.submit(fly_chunk, c, duration, None, m, pure=False) for c, m in zip(chunks, mchunks)
+        ]
         order = {f.key: i for i, f in enumerate(futures)}
         parts: list = [None] * len(chunks)
         for fut in as_completed(futures):
@@ -213,7 +229,7 @@ def run(
         from concurrent.futures import ProcessPoolExecutor
 
         with ProcessPoolExecutor(workers) as ex:
-            futs = [ex.submit(fly_chunk, c, duration) for c in chunks]
+            futs = [ex.submit(fly_chunk, c, duration, None, m) for c, m in zip(chunks, mchunks)]
             parts = []
             for c, f in zip(chunks, futs):
                 parts.append(f.result())
@@ -221,7 +237,7 @@ def run(
                     progress.advance(len(c))
         return _merge(parts)
     parts = []
-    for c in chunks:
+    for c, mc in zip(chunks, mchunks):
         cb: Callable | None = None
         if progress is not None:
             m = len(c)
@@ -229,7 +245,7 @@ def run(
             def cb(k: int, steps: int, m: int = m) -> None:
                 progress.show(int(m * k / max(steps, 1)))
 
-        parts.append(fly_chunk(c, duration, cb))
+        parts.append(fly_chunk(c, duration, cb, mc))
         if progress:
             progress.advance(len(c))
     return _merge(parts)
@@ -341,19 +357,25 @@ def main_run(
     plots: bool = True,
     pair=None,
     show_progress: bool = True,
+    model: str = "true",
 ) -> dict:
-    """The whole `vfc montecarlo` job; returns the summary."""
+    """The whole `vfc montecarlo` job; returns the summary. model 'true': each controller is built from
+    its drawn vehicle (it knows the vehicle); 'nominal': from `base` (a model error, see nominal_model)."""
+    if model not in ("true", "nominal"):
+        raise ValueError(f"model {model!r}: 'true' or 'nominal'")
     cfgs, sampled = sample(base, specs, n, seed)
+    models = [nominal_model(c, base) for c in cfgs] if model == "nominal" else None
     dur = base.sim.duration if duration is None else duration
     steps = round(dur / base.sim.dt)
     prog = Progress(n, enabled=show_progress and n * steps >= 200_000)
-    res = run(cfgs, duration, chunk=chunk, workers=workers, client=client, progress=prog)
+    res = run(cfgs, duration, chunk=chunk, workers=workers, client=client, progress=prog, models=models)
     out.mkdir(parents=True, exist_ok=True)
     write_runs_csv(out / "runs.csv", sampled, res)
     meta = {
         "config": base.source,
         "controller": getattr(base.control, "controller", "nftsm"),
         "seed": seed,
+        "model": model,
         "duration_s": dur,
         "vary": [dataclasses.asdict(s) for s in specs],
     }

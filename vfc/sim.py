@@ -59,14 +59,18 @@ class SimResult:
         path.write_text("\n".join(lines) + "\n")
 
 
-def simulate(cfg: Config, duration: float | None = None) -> SimResult:
-    """Fly cfg's scenario for `duration` seconds (default: the config's) from t = 0."""
+def simulate(cfg: Config, duration: float | None = None, model: Config | None = None) -> SimResult:
+    """Fly cfg's scenario for `duration` seconds (default: the config's) from t = 0.
+
+    model: the config the controller is built from (its mass, inertias, motor constants, torque bounds);
+    default cfg itself, the controller knowing the vehicle it flies. The plant is always cfg's.
+    """
     dt = cfg.sim.dt
     duration = cfg.sim.duration if duration is None else duration
     steps = round(duration / dt)
     scn = Scenario.from_config(cfg)
     plant = Plant(PlantParams.from_config(cfg), scn.initial)
-    ctrl = make_controller(cfg, plant.x)
+    ctrl = make_controller(cfg if model is None else model, plant.x)
     sp = scn.setpoint
     xd, yd, zd = sp.pos_enu_m
     yaw_d = sp.yaw_rad

@@ -83,8 +83,13 @@ def simulate_batch(
     *,
     record: bool = False,
     progress: Callable[[int, int], None] | None = None,
+    models: Sequence[Config] | None = None,
 ) -> BatchResult:
-    """Fly every config's scenario for `duration` seconds (default: the configs' common one)."""
+    """Fly every config's scenario for `duration` seconds (default: the configs' common one).
+
+    models: one config per vehicle that its controller is built from (as `vfc.sim.simulate`'s model);
+    default the vehicle's own config. Plant, scenario and metrics are always the vehicle's.
+    """
     from vfc.batch.plant import BatchPlant
 
     cfgs = list(cfgs)
@@ -101,7 +106,13 @@ def simulate_batch(
     pos_d = _rows(cfgs, "scenario", ("x_d", "y_d", "z_d"))
     yaw_d = _col(cfgs, "scenario", "yaw_d")
     plant = BatchPlant(p, x0)
-    ctrl = make_controller(p, cfgs, plant.x, pos_d, yaw_d, dt)
+    if models is None:
+        ctrl = make_controller(p, cfgs, plant.x, pos_d, yaw_d, dt)
+    else:
+        models = list(models)
+        if len(models) != n or {c.sim.dt for c in models} != {dt}:
+            raise ValueError("models: one config per vehicle, with the vehicles' SIM_DT")
+        ctrl = make_controller(BatchParams.from_configs(models), models, plant.x, pos_d, yaw_d, dt)
     # Disturbances: calm (wind only) and the pulse (Scenario.from_config).
     wind = _rows(cfgs, "scenario", ("wind_x", "wind_y", "wind_z"))
     zeros3, zeros4 = np.zeros((3, n)), np.zeros((4, n))
