@@ -413,15 +413,17 @@ def study(
     table: dict[tuple[str, str], dict] = {}
     t0 = time.perf_counter()
     for ctl in ("nftsm", "pid"):
-        # Every case of one controller in one run (large batches are the fast ones), split afterwards.
+        # Every case of one controller in one run (large batches are the fast ones), split afterwards;
+        # then the same draws with each controller built from the nominal vehicle (model error).
         b = config.with_value(base, "CTL_CONTROLLER", ctl)
         cfgs: list[Config] = []
         for texts in cases.values():
             cfgs += sample(b, [VarySpec.parse(t) for t in texts], n, seed)[0]
-        res = run(cfgs, None, chunk=-(-len(cfgs) // workers), workers=workers)
-        for j, name in enumerate(cases):
-            part = {k: v[j * n : (j + 1) * n] for k, v in res.items()}
-            table[(ctl, name)] = summarize(part, {})
+        for model, models in (("true", None), ("nominal", [nominal_model(c, b) for c in cfgs])):
+            res = run(cfgs, None, chunk=-(-len(cfgs) // workers), workers=workers, models=models)
+            for j, name in enumerate(cases):
+                part = {k: v[j * n : (j + 1) * n] for k, v in res.items()}
+                table[(ctl, model, name)] = summarize(part, {})
     # The nominal vehicle, both controllers: the per-axis numbers behind the pass rates.
     from vfc.batch import simulate_batch
     from vfc.batch.metrics import vehicle_dict
@@ -487,11 +489,15 @@ def study(
         lines.append(f"| {k1} | {getattr(base.pid, k1):g} | | {k2} | {getattr(base.pid, k2):g} |")
     lines += [
         "",
-        "Both controllers know the vehicle they fly: a draw changes the plant *and* the model each",
-        "controller is built from (mass in the thrust inversion, J in the attitude laws, tau_h in the",
-        "allocation's speed limit), so these tables measure how each law copes with a different vehicle it",
-        "is told about, not with a model error. The pulse is an unmodelled force for both. No sensor noise,",
-        "delay or estimator: high gains cost nothing here that they would cost on a real vehicle.",
+        "Two ways of drawing a vehicle, both in every table. *Known*: the draw changes the plant and the",
+        "model each controller is built from (mass in the thrust inversion, J in the attitude laws, tau_h",
+        "in the allocation's speed limit and the rotor loop's anti-windup), so the column measures how each",
+        "law copes with a different vehicle it is told about. *Model error* (`vfc montecarlo --model",
+        "nominal`): the same draws, each controller built from the nominal vehicle of the base config",
+        "while the plant flies the drawn one, as a controller designed for Table 1 would fly a heavier",
+        "vehicle with weaker motors. The pulse is an unmodelled force for both, so its case is the same",
+        "either way. No sensor noise, delay or estimator: high gains cost nothing here that they would",
+        "cost on a real vehicle.",
         "Each tuning was made on the nominal vehicle only, so the draws probe margins neither was tuned",
         "for: the PID's sweep maximised its worst nominal margin (y overshoot, z settling), and a row with",
         "slack at nominal (z recovery: the nominal pulse never leaves the band) got no gain for larger",
@@ -526,16 +532,18 @@ def study(
         "Recovery 0: the pulse never takes the axis out of its 2 % band.",
         "",
     ]
+    cols = [(c, m) for c in ("nftsm", "pid") for m in ("true", "nominal")]
     for name in cases:
         lines.append(f"## {name}")
         lines.append("")
-        lines.append("| Table 3 row | NFTSM (paper) | PID baseline |")
-        lines.append("|---|---|---|")
+        lines.append("| Table 3 row | NFTSM, known | NFTSM, model error | PID, known | PID, model error |")
+        lines.append("|---|---|---|---|---|")
         for r in rows:
-            a, b_ = table[("nftsm", name)]["table3_pass_rate"][r], table[("pid", name)]["table3_pass_rate"][r]
-            lines.append(f"| {r} | {a:.1%} | {b_:.1%} |")
+            cells = " | ".join(f"{table[(c, m, name)]['table3_pass_rate'][r]:.1%}" for c, m in cols)
+            lines.append(f"| {r} | {cells} |")
         for key, label in (("pass_rate", "**all rows**"), ("lost_rate", "lost (diverged)")):
-            lines.append(f"| {label} | {table[('nftsm', name)][key]:.1%} | {table[('pid', name)][key]:.1%} |")
+            cells = " | ".join(f"{table[(c, m, name)][key]:.1%}" for c, m in cols)
+            lines.append(f"| {label} | {cells} |")
         lines.append("")
     out.write_text("\n".join(lines))
     return table
