@@ -105,3 +105,32 @@ def test_nonfinite_setpoint_never_reaches_the_controller():
         assert v.offboard_setpoint(bad).result is Result.DENIED
     _run(v, 0.1)
     assert v.sp == before
+
+
+@pytest.mark.parametrize(
+    ("act", "mode", "armed"),
+    [("hold", Mode.HOLD, True), ("rtl", Mode.RTL, True), ("land", Mode.LAND, True),
+     ("terminate", None, False), ("warn", Mode.OFFBOARD, True), ("none", Mode.OFFBOARD, True)],
+)  # fmt: skip
+def test_leaving_the_geofence_in_flight_takes_gf_action_once(act, mode, armed):
+    cfg = config.with_value(config.with_value(CFG, "GF_MAX_HOR_DIST", 3.0), "GF_ACTION", act)
+    v = Vehicle(cfg)
+    v.arm()
+    v.takeoff(None)
+    _run(v, 4.0)
+
+    def east() -> None:  # 2 m/s east, a velocity setpoint: the position itself is never refused
+        v.offboard_setpoint(OffboardTarget(vel_enu_mps=(2.0, 0.0, 0.0)))
+
+    _run(v, 0.2, east)
+    assert v.set_mode(Mode.OFFBOARD).ok
+    _run(v, 3.0, east)
+    texts = [t for _, t in v.drain_notices()]
+    breaches = [t for t in texts if t.startswith("Geofence breached")]
+    assert len(breaches) == (0 if act == "none" else 1), texts
+    assert v.armed is armed
+    if mode is not None:
+        assert v.mode is mode
+    if act in ("hold", "rtl", "land"):
+        _run(v, 3.0)
+        assert math.hypot(v.plant.x[0], v.plant.x[1]) < 4.5  # stopped near the fence, not flown away

@@ -272,6 +272,15 @@ class FlightConfig:
     fence_alt: float = _p(
         50.0, 0.0, 1e4, "m", "geofence: max height above home (0: off)", param="GF_MAX_VER_DIST"
     )
+    fence_act: str = _p(
+        "hold",
+        None,
+        None,
+        "",
+        "action when the vehicle itself leaves the geofence in flight (PX4's values and order)",
+        choices=("none", "warn", "hold", "rtl", "terminate", "land"),
+        param="GF_ACTION",
+    )
     cruise_speed: float = _p(
         1.5, 0.1, 20.0, "m/s", "horizontal speed of missions, RTL, reposition", param="MPC_XY_CRUISE"
     )

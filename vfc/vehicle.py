@@ -98,6 +98,7 @@ class Vehicle:
         self.reached: list[int] = []  # mission seqs reached since the last drain
         self.mission: tuple[MissionItem, ...] = ()
         self.fence: tuple[fence.FenceZone, ...] = ()  # uploaded geofence zones (mission type FENCE)
+        self._breached = False  # outside the geofence since the last check (GF_ACTION taken once)
         self.mission_index = 0  # index into self.mission of the current item
         self.speed_mps = cfg.flight.cruise_speed
         x = self.plant.x
@@ -661,6 +662,9 @@ class Vehicle:
             self._notice(Severity.WARNING, f"Failsafe: ground station link lost, {to.name}")
             self._enter(to)
             mode = to
+        mode = self._check_fence(x, mode)
+        if not self.armed:  # GF_ACTION terminate
+            return
         # The setpoint of the mode.
         if mode is Mode.OFFBOARD:
             self._offboard_sp(dtn)
@@ -698,6 +702,25 @@ class Vehicle:
                     self._touchdown(t)
             else:
                 self._still_since = None
+
+    def _check_fence(self, x: tuple[float, ...], mode: Mode) -> Mode:
+        """GF_ACTION once per breach, when the vehicle itself (pushed, or flown by velocity) is outside the
+        geofence in flight; returns the mode flown from now on."""
+        if self.motors is not Motors.FLY or self._inside((x[0], x[1], x[2])):
+            self._breached = False
+            return mode
+        act = self.cfg.flight.fence_act
+        if self._breached or act == "none":
+            return mode
+        self._breached = True
+        self._notice(Severity.CRITICAL, f"Geofence breached: {act.upper() if act != 'warn' else 'warning'}")
+        to = {"hold": Mode.HOLD, "rtl": Mode.RTL, "land": Mode.LAND}.get(act)
+        if act == "terminate":
+            self.disarm(force=True, why="geofence breach: flight termination")
+        elif to is not None and mode is not to and not (to is Mode.RTL and mode is Mode.LAND):
+            self._enter(to)
+            return to
+        return self.mode
 
     def _going_down(self) -> bool:
         return (
