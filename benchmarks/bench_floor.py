@@ -16,11 +16,11 @@ from __future__ import annotations
 
 import argparse
 import dis
-import math
 import platform
 import sys
-import time
 from pathlib import Path
+
+from _timing import best_us  # benchmarks/_timing.py (this folder is on sys.path)
 
 from vfc import config
 from vfc.control.cascade import Cascade, Gains
@@ -75,16 +75,6 @@ def straight_line(n_ops: int, n_pow: int):
     ns: dict = {}
     exec("\n".join(lines), ns)  # the benchmark's own generated code, nothing from outside
     return ns["f"]
-
-
-def best_us(fn, n: int, repeat: int) -> float:
-    best = math.inf
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        for _ in range(n):
-            fn()
-        best = min(best, time.perf_counter() - t0)
-    return best / n * 1e6
 
 
 def main() -> None:

@@ -13,8 +13,9 @@ import argparse
 import platform
 import sys
 import tempfile
-import time
 from pathlib import Path
+
+from _timing import best_s  # benchmarks/_timing.py (this folder is on sys.path)
 
 from vfc import config
 from vfc.control.cascade import Cascade, Gains
@@ -23,15 +24,6 @@ from vfc.scenario import Scenario
 from vfc.sim import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def _best(fn, repeat: int) -> float:
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
 
 
 def main() -> None:
@@ -44,10 +36,10 @@ def main() -> None:
     dt = cfg.sim.dt
     steps = round(args.duration / dt)
 
-    sim_wall = _best(lambda: simulate(cfg, args.duration), args.repeat)
+    sim_wall = best_s(lambda: simulate(cfg, args.duration), args.repeat)
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "telemetry.csv"
-        csv_wall = _best(lambda: simulate(cfg, args.duration).write_csv(out), args.repeat)
+        csv_wall = best_s(lambda: simulate(cfg, args.duration).write_csv(out), args.repeat)
 
     scn = Scenario.from_config(cfg)
     plant = Plant(PlantParams.from_config(cfg), scn.initial)
@@ -66,8 +58,8 @@ def main() -> None:
         for _ in range(n):
             ctrl.update(x, sp, dt)
 
-    plant_us = _best(run_plant, args.repeat) / n * 1e6
-    ctrl_us = _best(run_ctrl, args.repeat) / n * 1e6
+    plant_us = best_s(run_plant, args.repeat) / n * 1e6
+    ctrl_us = best_s(run_ctrl, args.repeat) / n * 1e6
     step_us = sim_wall / (steps + 1) * 1e6
     print(f"config {args.config}, dt {dt * 1e3:g} ms, {args.duration:g} s simulated, best of {args.repeat}")
     print(f"interpreter {sys.executable} (Python {platform.python_version()})")

@@ -13,8 +13,9 @@ from __future__ import annotations
 import argparse
 import platform
 import sys
-import time
 from pathlib import Path
+
+from _timing import best_us  # benchmarks/_timing.py (this folder is on sys.path)
 
 from vfc import config
 from vfc.mavlink.autopilot import Autopilot
@@ -45,16 +46,6 @@ class _Sink:
             self._pending = False
 
 
-def _best_us(fn, n: int) -> float:
-    best = float("inf")
-    for _ in range(3):
-        t0 = time.perf_counter()
-        for _ in range(n):
-            fn()
-        best = min(best, time.perf_counter() - t0)
-    return best / n * 1e6
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", default=str(ROOT / "configs" / "consistent.toml"))
@@ -73,9 +64,9 @@ def main() -> None:
         build = pilot.telemetry.builders[msgid]
         msg = build()
         enc = encoder(type(msg))
-        b = _best_us(build, args.n)
-        p = _best_us(lambda m=msg: m.pack(mav), args.n)
-        w = _best_us(lambda m=msg, e=enc: e.frame(m, 7, 1, 1), args.n) if enc else p
+        b = best_us(build, args.n, 3)
+        p = best_us(lambda m=msg: m.pack(mav), args.n, 3)
+        w = best_us(lambda m=msg, e=enc: e.frame(m, 7, 1, 1), args.n, 3) if enc else p
         per_s["build"] += b * hz
         per_s["pymavlink"] += p * hz
         per_s["wire"] += w * hz

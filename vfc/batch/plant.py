@@ -159,15 +159,7 @@ class BatchPlant:
             xv, _, tv, _ = self._plan(self.x)[1][0]
             qr, rr_, sph, cph, cth = xv[3], xv[4], tv[2], tv[4], tv[5]
             a, icth, dth, dps, _ = self._kinv
-            e0, e1 = self._ev
-            _mul(qr, sph, e0)  # q s_ph
-            _mul(rr_, cph, e1)  # r c_ph
-            _add(e0, e1, a)
-            _div(_ONE, cth, icth)
-            _mul(qr, cph, e0)  # q c_ph
-            _mul(rr_, sph, e1)  # r s_ph
-            _sub(e0, e1, dth)
-            _mul(a, icth, dps)
+            self._euler_terms(qr, rr_, sph, cph, cth, a, icth, dth, dps)
             self._kin_valid = True
         return self._kinv
 
@@ -198,6 +190,19 @@ class BatchPlant:
             rows = (x[3:], xs[3:], k1[3:], k2[3:], k3[3:], n[12:16], n[2])
             hit = self._plans[id(x)] = (x, stages, rows)
         return hit
+
+    def _euler_terms(self, qr, rr_, sph, cph, cth, a, icth, dth, dps) -> None:
+        """Into a, icth, dth, dps: a = q s_ph + r c_ph, 1 / c_th, theta' = q c_ph - r s_ph, psi' = a / c_th
+        (make_kernel's operations, for kin() and for the stages after the first)."""
+        e0, e1 = self._ev
+        _mul(qr, sph, e0)  # q s_ph
+        _mul(rr_, cph, e1)  # r c_ph
+        _add(e0, e1, a)
+        _div(_ONE, cth, icth)
+        _mul(qr, cph, e0)  # q c_ph
+        _mul(rr_, sph, e1)  # r s_ph
+        _sub(e0, e1, dth)
+        _mul(a, icth, dps)
 
     def _f(self, xv: tuple, ov: tuple, tv: tuple, first: bool) -> None:
         """Derivative of a stage state, make_kernel's, column by column (paper's model), into the
@@ -259,17 +264,11 @@ class BatchPlant:
             mul(t1, icth, t1)
             add(pr, t1, o6)
         else:
-            mul(qr, sph, e0)  # q s_ph
-            mul(rr_, cph, e1)  # r c_ph
-            a = add(e0, e1, self._a)
-            icth = _div(_ONE, cth, self._icth)
+            a, icth = self._a, self._icth
+            self._euler_terms(qr, rr_, sph, cph, cth, a, icth, o7, o8)
             mul(a, sth, t1)
             mul(t1, icth, t1)
             add(pr, t1, o6)
-            mul(qr, cph, e0)  # q c_ph
-            mul(rr_, sph, e1)  # r s_ph
-            sub(e0, e1, o7)
-            mul(a, icth, o8)
         # Rotational dynamics J Omega' = -Omega x J Omega + sum((-1)^i w_i j_r) Omega x e3 + tau_a,
         # every term divided by J; tau_a from the mixer: l b (w4^2 - w2^2), l b (w3^2 - w1^2), k_m (...)
         # (+ the body torque / J, left out when it is all zero: the same state, see _zero_dist).
