@@ -49,7 +49,19 @@ def look(url: str) -> Vehicle:
     return v
 
 
-def test_fly_figure8_records_and_reports_tracking_rmse(vehicle_url, tmp_path, capsys):
+@pytest.fixture
+def steady_url(tmp_path):
+    """A vehicle at --speed 2: the stream's wall-clock hiccups cost the vehicle 2x, not 5x, their time
+    (at --speed 5 about one run in five saw a 6 cm RMSE spike, before and after this fixture existed)."""
+    lv = demo.start_vehicle(CONFIG, "2", tmp_path / "vfc-run.log")
+    try:
+        yield lv.url
+    finally:
+        demo.stop_vehicle(lv.proc)
+
+
+def test_fly_figure8_records_and_reports_tracking_rmse(steady_url, tmp_path, capsys):
+    vehicle_url = steady_url
     rec = tmp_path / "f8"
     assert ground("fly", "--connect", vehicle_url, "--timeout", "20", "--record", str(rec),
                   "figure8", "--size", "2", "--period", "6", "--ramp", "1.5") == 0  # fmt: skip
