@@ -17,6 +17,7 @@ from vfc.plant.dynamics import Plant
 if TYPE_CHECKING:
     from vfc import fence
     from vfc.vehicle.disturbances import Pulse, Schedule
+    from vfc.vehicle.flight_modes import FlightMode
     from vfc.vehicle.navigator import Phase
     from vfc.vehicle.status import VehicleStatus
 
@@ -50,6 +51,7 @@ class VehicleBase:
     gps_failed: bool
     crashed_at: float | None
     on_config: Callable[[Config], None] | None
+    _modes: dict[Mode, FlightMode]  # the modes this vehicle flies (vfc.vehicle.flight_modes)
     # The navigator's reference (shaped toward the goal) and goal.
     _ref: list[float]
     _ref_vel: list[float]
@@ -131,6 +133,9 @@ class VehicleBase:
         raise NotImplementedError
 
     def disarm(self, force: bool = False, why: str = "") -> Reply:
+        raise NotImplementedError
+
+    def takeoff(self, z_m: float | None) -> Reply:
         raise NotImplementedError
 
     def set_speed(self, speed_mps: float) -> Reply:

@@ -26,6 +26,7 @@ from vfc.flight_types import Landed, MissionItem, Mode, Motors, OffboardTarget, 
 from vfc.plant.dynamics import Plant, PlantParams
 from vfc.plant.state import YAW, State, X, Y, Z
 from vfc.vehicle.disturbances import Disturbances, Schedule
+from vfc.vehicle.flight_modes import build_modes
 from vfc.vehicle.land_detector import ON_GROUND_M, LandDetector
 from vfc.vehicle.missions import Missions
 from vfc.vehicle.modes import Modes
@@ -51,6 +52,7 @@ class Vehicle(Parameters, Modes, Navigator, Missions, Offboard, LandDetector, Di
         self.ctrl = make_controller(cfg, self.plant.x)  # CTL_CONTROLLER: NFTSM cascade or PID
         self.k = 0  # base ticks done; the state is at t = k * dt
         self.armed = False
+        self._modes = build_modes()  # one instance of each flight mode (vfc.vehicle.flight_modes)
         self.mode = Mode.HOLD
         self.landed = Landed.ON_GROUND if self.plant.x[Z] <= ON_GROUND_M else Landed.IN_AIR
         self.motors = Motors.OFF

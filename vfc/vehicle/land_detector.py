@@ -9,7 +9,6 @@ from vfc.flight_types import Landed, Mode, Motors, Severity
 from vfc.plant.state import VZ, X, Y, Z
 from vfc.scenario import AIRBORNE_Z_M, LANDED_Z_M
 from vfc.vehicle.base import VehicleBase
-from vfc.vehicle.navigator import Phase
 
 GROUND_Z_M = 0.2  # a setpoint at or below this height asks to stay on (or go to) the ground
 ON_GROUND_M = LANDED_Z_M  # the vehicle this low is on the ground (when also still)
@@ -24,14 +23,10 @@ class LandDetector(VehicleBase):
 
     def _detect_land(self, mode: Mode, t: float, x: tuple[float, ...]) -> None:
         """Motors: leave the ground when the setpoint asks for height; the land detector brings back."""
-        f = self.cfg.flight
-        z_sp = self.sp.pos_enu_m[2]
-        ob = self._ob
-        if mode is Mode.OFFBOARD and f.sp_shape and ob is not None and ob.pos_enu_m is not None:
-            z_sp = ob.pos_enu_m[2]  # the height asked, not the shaped reference on its way there
+        spec = self._modes[mode]
+        z_sp = spec.asked_height(self)
         if self.motors is Motors.IDLE:
-            wants = z_sp if mode is Mode.OFFBOARD else self._goal[2]
-            if wants > GROUND_Z_M and not self._going_down():
+            if spec.lift_height(self) > GROUND_Z_M and not self._going_down():
                 self._start_flying()
             else:
                 self._check_disarm(t)
@@ -67,9 +62,7 @@ class LandDetector(VehicleBase):
         self._ref_acc = (0.0, 0.0, 0.0)
         self.sp = Setpoint((x[X], x[Y], 0.0), self.sp.yaw_rad)
         self._notice(Severity.INFO, "Landing detected")
-        if self.mode is Mode.MISSION and self._phase is Phase.DESCEND:
-            self.reached.append(self.current_seq)
-            self._next_item()
+        self._modes[self.mode].on_touchdown(self)
 
     def _check_disarm(self, t: float) -> None:
         f = self.cfg.flight

@@ -9,7 +9,7 @@ from vfc.flight_types import ACCEPTED, MAX_POS_M, Landed, Mode, Motors, Reply, S
 from vfc.numeric import finite
 from vfc.plant.state import VX, VY, VZ, YAW, X, Y, Z
 from vfc.vehicle.base import Vec3, VehicleBase, deny
-from vfc.vehicle.navigator import BELOW_GROUND_M, Phase
+from vfc.vehicle.navigator import Phase
 
 MAX_SPEED_MPS = 20.0  # DO_CHANGE_SPEED accepts (0, this]
 
@@ -31,12 +31,9 @@ class Modes(VehicleBase):
                 return deny("Arming denied: motor failure")
             if self.gps_failed:
                 return deny("Arming denied: no GPS")
-            if self.mode in (Mode.LAND, Mode.RTL):  # PX4: modes that prevent arming (mode_requirements)
-                return deny(f"Arming denied: not in {self.mode.name}")
-            if self.mode is Mode.MISSION and not self.mission:
-                return deny("Arming denied: no mission")
-            if self.mode is Mode.OFFBOARD and not self.offboard_ready():
-                return deny("Arming denied: no offboard setpoints")
+            why = self._modes[self.mode].arm_denial(self)  # PX4's mode requirements
+            if why:
+                return deny(why)
         self.armed = True
         self.crashed_at = None
         self._arm_t = self.t
@@ -52,20 +49,9 @@ class Modes(VehicleBase):
         self._goal = (x[X], x[Y], x[Z])
         self._yaw_ref = self._goal_yaw = x[YAW]
         self._notice(Severity.INFO, "Armed" + (" (forced)" if force else ""))
-        if self.motors is Motors.IDLE:
-            self._arm_in_mode(x)
+        if self.motors is Motors.IDLE:  # what arming on the ground starts is the mode's (Hold: nothing)
+            self._modes[self.mode].arm_on_ground(self, x)
         return ACCEPTED
-
-    def _arm_in_mode(self, x: tuple[float, ...]) -> None:
-        """What arming on the ground starts, as PX4's Navigator: Takeoff climbs to the altitude it was
-        given (NAV_TAKEOFF, or MIS_TAKEOFF_ALT), Mission flies from its current item (from the first
-        when it had finished), Hold stays on the ground until COM_DISARM_PRFLT disarms."""
-        if self.mode is Mode.TAKEOFF:
-            self._go((x[X], x[Y], self._takeoff_z), x[YAW])
-        elif self.mode is Mode.MISSION:
-            if self.mission_index >= len(self.mission):
-                self.mission_index = 0
-            self._start_item()
 
     def disarm(self, force: bool = False, why: str = "") -> Reply:
         if not self.armed:
@@ -75,54 +61,38 @@ class Modes(VehicleBase):
         self.armed = False
         self.motors = Motors.OFF
         self._scenario = False
-        if self.mode in (Mode.LAND, Mode.RTL, Mode.TAKEOFF):
-            self.mode = Mode.HOLD
+        to = self._modes[self.mode].disarmed_to
+        if to is not None:
+            self.mode = to
         self._notice(Severity.INFO, "Disarmed" + (f" ({why})" if why else ""))
         return ACCEPTED
 
     def set_mode(self, mode: Mode) -> Reply:
         """Select a mode. Disarmed, PX4 takes every mode (UserModeIntention: "always allow mode change
-        while disarmed"; arming then checks the mode); armed, only a mode that can run."""
-        if mode is Mode.OFFBOARD:
-            if not self.offboard_ready():
-                return deny("Offboard denied: stream setpoints first")
-        elif mode is Mode.MISSION:
-            if not self.mission and self.armed:
-                return deny("Mission denied: no mission uploaded")
-        elif mode is Mode.TAKEOFF:
-            return ACCEPTED if self.mode is Mode.TAKEOFF else self.takeoff(None)
+        while disarmed"; arming then checks the mode); armed, only a mode that can run (the mode's own
+        select())."""
+        spec = self._modes.get(mode)
+        if spec is None:
+            return deny(f"Mode {mode.name} not supported")
+        answer = spec.select(self)
+        if answer is not None:
+            return answer
         self._enter(mode)
         return ACCEPTED
 
     def _enter(self, mode: Mode) -> None:
+        """Switch to mode: the reference restarts at the vehicle, then the mode's enter() sets its goal."""
         x = self.plant.x
         prev = self.mode
         self.mode = mode
         self._phase = Phase.NONE
         self._hold_until = None
         self._scenario = self._scenario and mode is Mode.OFFBOARD
-        here = (x[X], x[Y], x[Z])
-        if mode is Mode.HOLD:
-            self._go(here, x[YAW])
-        elif mode is Mode.LAND:
-            self._go((x[X], x[Y], BELOW_GROUND_M), x[YAW])
-            if self.landed is Landed.ON_GROUND:
-                self._land_t = self.t
-        elif mode is Mode.RTL:
-            self._phase = Phase.CLIMB
-            self._goal_yaw = x[YAW]
-            if self.landed is Landed.ON_GROUND:
-                self._land_t = self.t
-        elif mode is Mode.MISSION:
-            if prev is not Mode.MISSION:
-                self._start_item()
-        elif mode is Mode.OFFBOARD:
-            self._ob_vel = [x[VX], x[VY], x[VZ]]
-            self._ob_fresh = True
         self._ref = [x[X], x[Y], x[Z]]
         self._ref_vel = [x[VX], x[VY], x[VZ]]
         self._ref_acc = (0.0, 0.0, 0.0)
         self._yaw_ref = x[YAW]
+        self._modes[mode].enter(self, prev)
 
     def _go(self, goal: Vec3, yaw: float | None = None) -> None:
         self._goal = goal

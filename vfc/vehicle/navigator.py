@@ -1,5 +1,5 @@
-"""The navigator (every NAV_DIVIDER base ticks): failsafes, the geofence, each mode's goal and the
-shaped reference toward it (vfc.control.reference), RTL's phases."""
+"""The navigator (every NAV_DIVIDER base ticks): failsafes, the geofence, the current mode's step
+(vfc.vehicle.flight_modes) and the shaped reference toward its goal (vfc.control.reference)."""
 
 from __future__ import annotations
 
@@ -20,9 +20,7 @@ YAW_RATE_NAV_RADS = 1.5  # yaw rate of the navigator's own moves (take-off, miss
 GPS_LOSS_S = 5.0  # without GPS this long in flight, no position (PX4's EKF2_NOAID_TOUT): land
 BELOW_GROUND_M = -0.5  # the goal of a descent: below the ground, so the land detector ends it
 LAND_SLOW_BELOW_M = 2.0  # a descent below this height flies at MPC_LAND_SPEED
-TAKEOFF_DONE_M = 0.15  # Takeoff is complete within this height of its goal
 ARRIVE_Z_MIN_M = 0.2  # an arrival needs the height within max(radius, this)
-RTL_CLIMB_RADIUS_M = 0.5  # RTL's climb is done within this of its goal
 NAV_RADIUS_M = 0.3  # RTL's return and a mission's climb or landing approach: arrived within this
 EPS = 1e-9  # the reference has reached its goal (float slack)
 
@@ -136,27 +134,13 @@ class Navigator(VehicleBase):
 
     def _mode_setpoint(self, mode: Mode, t: float, x: tuple[float, ...], dtn: float) -> None:
         """The setpoint of the mode: offboard's own, or the mode's goal shaped."""
-        if mode is Mode.OFFBOARD:
-            self._offboard_sp(dtn)
-            return
-        if mode is Mode.RTL:
-            self._rtl_step(x)
-        elif mode is Mode.MISSION:
-            self._mission_step(t, x)
-        elif mode is Mode.TAKEOFF and self.motors is Motors.FLY:
-            g = self._goal
-            if self._ref[2] >= g[2] - EPS and abs(x[Z] - g[2]) < TAKEOFF_DONE_M:
-                self._notice(Severity.INFO, "Takeoff complete, holding")
-                self.mode = Mode.HOLD
-        if self.motors is Motors.FLY:
+        spec = self._modes[mode]
+        spec.step(self, t, x, dtn)
+        if spec.shaped and self.motors is Motors.FLY:
             self._shape(dtn)
 
     def _going_down(self) -> bool:
-        return (
-            self.mode is Mode.LAND
-            or (self.mode is Mode.RTL and self._phase is Phase.LAND)
-            or (self.mode is Mode.MISSION and self._phase is Phase.DESCEND)
-        )
+        return self._modes[self.mode].going_down(self)
 
     def _limits(self, v_hor: float, v_down: float | None = None) -> Limits:
         """The reference's bounds: v_hor horizontally, MPC_Z_VEL_MAX_UP/DN (or v_down), MPC_ACC_*."""
@@ -186,18 +170,3 @@ class Navigator(VehicleBase):
             return False
         near = math.hypot(x[X] - g[0], x[Y] - g[1]) <= radius
         return near and abs(x[Z] - g[2]) <= max(radius, ARRIVE_Z_MIN_M)
-
-    def _rtl_step(self, x: tuple[float, ...]) -> None:
-        if self.motors is not Motors.FLY:
-            return
-        ph = self._phase
-        if ph is Phase.CLIMB:
-            self._go((x[X], x[Y], max(x[Z], self.cfg.flight.rtl_alt)))
-            self._phase = Phase.CLIMBING
-        elif ph is Phase.CLIMBING and self._arrived(x, RTL_CLIMB_RADIUS_M):
-            self._go((0.0, 0.0, self._goal[2]))
-            self._phase = Phase.RETURN
-            self._notice(Severity.INFO, "RTL: returning home")
-        elif ph is Phase.RETURN and self._arrived(x, NAV_RADIUS_M):
-            self._go((0.0, 0.0, BELOW_GROUND_M))
-            self._phase = Phase.LAND

@@ -1,0 +1,42 @@
+"""Offboard (PX4's OFFBOARD): the setpoints a client streams (vfc.vehicle.offboard takes and shapes them),
+refused without a fresh one (COM_OF_LOSS_T)."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from vfc.flight_types import Mode, Reply
+from vfc.plant.state import VX, VY, VZ
+from vfc.vehicle.base import deny
+from vfc.vehicle.flight_modes.base import FlightMode, State
+
+if TYPE_CHECKING:
+    from vfc.vehicle.base import VehicleBase
+
+
+class OffboardMode(FlightMode):
+    mode = Mode.OFFBOARD
+    shaped = False  # the offboard reference is its own (vfc.vehicle.offboard)
+
+    def select(self, v: VehicleBase) -> Reply | None:
+        return None if v.offboard_ready() else deny("Offboard denied: stream setpoints first")
+
+    def arm_denial(self, v: VehicleBase) -> str:
+        return "" if v.offboard_ready() else "Arming denied: no offboard setpoints"
+
+    def enter(self, v: VehicleBase, prev: Mode) -> None:
+        x = v.plant.x
+        v._ob_vel = [x[VX], x[VY], x[VZ]]
+        v._ob_fresh = True
+
+    def step(self, v: VehicleBase, t: float, x: State, dtn: float) -> None:
+        v._offboard_sp(dtn)
+
+    def lift_height(self, v: VehicleBase) -> float:
+        return self.asked_height(v)
+
+    def asked_height(self, v: VehicleBase) -> float:
+        ob = v._ob
+        if v.cfg.flight.sp_shape and ob is not None and ob.pos_enu_m is not None:
+            return ob.pos_enu_m[2]  # the height asked, not the shaped reference on its way there
+        return v.sp.pos_enu_m[2]
