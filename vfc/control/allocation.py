@@ -71,8 +71,9 @@ def allocate(
     return (_sqrt(out[0]), _sqrt(out[1]), _sqrt(out[2]), _sqrt(out[3]))
 
 
-def allocate_clip(thrust: float, t1: float, t2: float, t3: float, a: Allocation
-                  ) -> tuple[float, float, float, float]:
+def allocate_clip(
+    thrust: float, t1: float, t2: float, t3: float, a: Allocation
+) -> tuple[float, float, float, float]:
     """The naive alternative (PAPER-NOTES 8): the exact inverse mixer, each w_i^2 clipped to [0, w_max^2]."""
     top = a.wsq_max
     c = thrust * a.inv_4b

@@ -16,7 +16,7 @@ from vfc.control.attitude import AttitudeGains, attitude_law
 from vfc.control.filters import first_order, second_order
 from vfc.control.position import PositionGains, adapt, invert_thrust, position_law
 from vfc.control.rotor import RotorGains, rotor_law
-from vfc.control.setpoint import Setpoint
+from vfc.control.setpoint import AttitudeSetpoint, Setpoint
 from vfc.numeric import wrap_pi
 from vfc.plant.state import EULER, POS, RATE, ROTORS, VEL
 
@@ -94,10 +94,26 @@ class Cascade:
         thrust, roll_d, pitch_d, limited = invert_thrust(u1, sp.yaw_rad, gp)
         if not (limited and gp.antiwindup):
             self.d1 = adapt(self.d1, s1, gp.axes, dt)
+        return self.inner(x, thrust, roll_d, pitch_d, sp.yaw_rad, dt)
+
+    def update_attitude(
+        self, x: tuple[float, ...], att: AttitudeSetpoint, dt: float
+    ) -> tuple[float, float, float, float]:
+        """One tick without the position loop: the attitude and collective thrust asked directly (manual
+        modes, SET_ATTITUDE_TARGET); d_hat_1 is held."""
+        roll_d, pitch_d, yaw_d = att.euler_rad
+        return self.inner(x, att.thrust_n, roll_d, pitch_d, yaw_d, dt)
+
+    def inner(
+        self, x: tuple[float, ...], thrust: float, roll_d: float, pitch_d: float, yaw_d: float, dt: float
+    ) -> tuple[float, float, float, float]:
+        """The attitude loop (command filter, NFTSM attitude law, d_hat_2' = r_2 s_2), the allocation
+        and the rotor-speed loop, toward (T, phi_d, theta_d, psi_d)."""
+        g = self.gains
         # Command filter: Phi_d, Phi_d', Phi_d'' for the attitude feed-forward (PAPER-NOTES 7).
         wn, zeta = g.att_wn, g.att_zeta
         af, av = self.att_x, self.att_v  # filtered Phi_d, Phi_d'
-        yaw_t = af[2] + wrap_pi(sp.yaw_rad - af[2])
+        yaw_t = af[2] + wrap_pi(yaw_d - af[2])
         ax0, av0, aa0 = second_order(af[0], av[0], roll_d, wn, zeta, dt)
         ax1, av1, aa1 = second_order(af[1], av[1], pitch_d, wn, zeta, dt)
         ax2, av2, aa2 = second_order(af[2], av[2], yaw_t, wn, zeta, dt)
@@ -126,7 +142,7 @@ class Cascade:
         self.w_f, self.integ, self.z = (f1, f2, f3, f4), (i1, i2, i3, i4), (z1, z2, z3, z4)
         tau = (c1, c2, c3, c4)
         self.thrust = thrust
-        self.euler_d = (roll_d, pitch_d, sp.yaw_rad)
+        self.euler_d = (roll_d, pitch_d, yaw_d)
         self.torque_d = tau_a
         self.w_d = w_d
         self.tau_cmd = tau

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import Any, Protocol
 
-from vfc.control.setpoint import Setpoint
+from vfc.control.setpoint import AttitudeSetpoint, Setpoint
 
 Torques = tuple[float, float, float, float]
 
@@ -26,6 +26,10 @@ class Controller(Protocol):
 
     def update(self, x: tuple[float, ...], sp: Setpoint, dt: float) -> Torques:
         """One tick at state x toward sp; the commanded motor torques (before saturation)."""
+        ...
+
+    def update_attitude(self, x: tuple[float, ...], att: AttitudeSetpoint, dt: float) -> Torques:
+        """One tick at state x toward an attitude and collective thrust, the position loop skipped."""
         ...
 
     def reset(self, x: tuple[float, ...]) -> None:

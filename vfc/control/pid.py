@@ -20,7 +20,7 @@ from vfc.control.allocation import Allocation, allocate, allocate_clip
 from vfc.control.filters import first_order
 from vfc.control.position import PositionGains, invert_thrust
 from vfc.control.rotor import RotorGains, rotor_law
-from vfc.control.setpoint import Setpoint
+from vfc.control.setpoint import AttitudeSetpoint, Setpoint
 from vfc.numeric import wrap_pi
 from vfc.plant.state import EULER, PITCH, RATE, ROLL, ROTORS, VEL, VX, W1, YAW, P, X
 
@@ -135,8 +135,23 @@ class PIDCascade:
         if not limited:
             for i in range(3):
                 self.vel_i[i] = _clip(self.vel_i[i] + g.vel_i[i] * ev[i] * dt, g.vel_i_max)
+        return self.inner(x, thrust, roll_d, pitch_d, sp.yaw_rad, dt)
+
+    def update_attitude(
+        self, x: tuple[float, ...], att: AttitudeSetpoint, dt: float
+    ) -> tuple[float, float, float, float]:
+        """One tick without the position loop: the attitude and collective thrust asked directly."""
+        roll_d, pitch_d, yaw_d = att.euler_rad
+        return self.inner(x, att.thrust_n, roll_d, pitch_d, yaw_d, dt)
+
+    def inner(
+        self, x: tuple[float, ...], thrust: float, roll_d: float, pitch_d: float, yaw_d: float, dt: float
+    ) -> tuple[float, float, float, float]:
+        """Attitude P -> rate PID, the allocation and the rotor-speed loop, toward (T, phi_d, theta_d,
+        psi_d)."""
+        g = self.gains
         # Attitude P -> body-rate setpoint (PX4 AttitudeControl), then rate PID (RateControl).
-        err = (roll_d - x[ROLL], pitch_d - x[PITCH], wrap_pi(sp.yaw_rad - x[YAW]))
+        err = (roll_d - x[ROLL], pitch_d - x[PITCH], wrap_pi(yaw_d - x[YAW]))
         alpha = [0.0, 0.0, 0.0]
         for i in range(3):
             rs = _clip(g.att_p[i] * err[i], g.rate_max)
@@ -161,7 +176,7 @@ class PIDCascade:
             tau[i], integ[i], z[i] = rotor_law(x[W1 + i], wf[i], d, integ[i], z[i], g.rot, dt)
         self.w_f, self.integ, self.z = tuple(wf), tuple(integ), tuple(z)
         self.thrust = thrust
-        self.euler_d = (roll_d, pitch_d, sp.yaw_rad)
+        self.euler_d = (roll_d, pitch_d, yaw_d)
         self.torque_d = tau_a
         self.w_d = w_d
         self.tau_cmd = (tau[0], tau[1], tau[2], tau[3])

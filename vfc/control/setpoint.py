@@ -1,4 +1,5 @@
-"""What the position loop is asked to follow (world ENU, SI)."""
+"""What the controller is asked to follow (world ENU, body FLU, SI): a position with its feed-forward
+(the position loop), or an attitude with a collective thrust (the loops below it)."""
 
 from __future__ import annotations
 
@@ -30,3 +31,12 @@ class Setpoint:
     def moving(self) -> bool:
         """True when it has any velocity or acceleration feed-forward."""
         return self.vel_enu_mps != (0.0, 0.0, 0.0) or self.acc_enu_mps2 != (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True, slots=True)
+class AttitudeSetpoint:
+    """Attitude and collective thrust asked directly, without the position loop (the manual modes,
+    SET_ATTITUDE_TARGET): the controller's `update_attitude` follows it."""
+
+    euler_rad: tuple[float, float, float]  # (phi_d, theta_d, psi_d): roll, pitch about FLU, yaw ENU, rad
+    thrust_n: float  # T, the collective thrust, N

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 from vfc.config import Config
 from vfc.control.controller import Controller
 from vfc.control.reference import Limits
-from vfc.control.setpoint import Setpoint
+from vfc.control.setpoint import AttitudeSetpoint, Setpoint
 from vfc.flight_types import Landed, MissionItem, Mode, Motors, OffboardTarget, Reply, Result, Severity
 from vfc.plant.dynamics import Plant
 
@@ -48,6 +48,7 @@ class VehicleBase:
     mission_index: int
     speed_mps: float
     sp: Setpoint
+    att_sp: AttitudeSetpoint | None  # when set, the controller follows it instead of sp (update_attitude)
     gps_failed: bool
     crashed_at: float | None
     on_config: Callable[[Config], None] | None

@@ -21,7 +21,7 @@ from vfc import fence
 from vfc.config import Config
 from vfc.control.factory import make_controller
 from vfc.control.reference import NAV_DIVIDER
-from vfc.control.setpoint import Setpoint
+from vfc.control.setpoint import AttitudeSetpoint, Setpoint
 from vfc.flight_types import Landed, MissionItem, Mode, Motors, OffboardTarget, Severity
 from vfc.plant.dynamics import Plant, PlantParams
 from vfc.plant.state import YAW, State, X, Y, Z
@@ -66,6 +66,7 @@ class Vehicle(Parameters, Modes, Navigator, Missions, Offboard, LandDetector, Di
         self.speed_mps = cfg.flight.cruise_speed
         x = self.plant.x
         self.sp = Setpoint((x[X], x[Y], x[Z]), x[YAW])
+        self.att_sp: AttitudeSetpoint | None = None  # set by a mode that flies an attitude (else None)
         self._ref = [x[X], x[Y], x[Z]]
         self._ref_vel = [0.0, 0.0, 0.0]
         self._ref_acc = (0.0, 0.0, 0.0)  # the reference's acceleration, m/s^2 (for the jerk limit)
@@ -118,11 +119,15 @@ class Vehicle(Parameters, Modes, Navigator, Missions, Offboard, LandDetector, Di
             self._navigate(k * dt, NAV_DIVIDER * dt)
         m = self.motors
         if m is Motors.FLY:
-            sp = self.sp
-            j = k % NAV_DIVIDER  # ticks since the navigator set sp: follow it along its feed-forward
-            if j and sp.moving:
-                sp = sp.ahead(j * dt)
-            tau = self.ctrl.update(self.plant.x, sp, dt)
+            att = self.att_sp
+            if att is not None:  # a mode that asks an attitude and thrust (no position loop)
+                tau = self.ctrl.update_attitude(self.plant.x, att, dt)
+            else:
+                sp = self.sp
+                j = k % NAV_DIVIDER  # ticks since the navigator set sp: follow it along its feed-forward
+                if j and sp.moving:
+                    sp = sp.ahead(j * dt)
+                tau = self.ctrl.update(self.plant.x, sp, dt)
             t1, t2, t3, t4 = tau
             if t1 - t1 == 0.0 and t2 - t2 == 0.0 and t3 - t3 == 0.0 and t4 - t4 == 0.0:  # all finite
                 self._last_good = tau

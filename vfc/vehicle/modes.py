@@ -88,6 +88,7 @@ class Modes(VehicleBase):
         self._phase = Phase.NONE
         self._hold_until = None
         self._scenario = self._scenario and mode is Mode.OFFBOARD
+        self.att_sp = None  # position control unless the new mode asks an attitude
         self._ref = [x[X], x[Y], x[Z]]
         self._ref_vel = [x[VX], x[VY], x[VZ]]
         self._ref_acc = (0.0, 0.0, 0.0)
