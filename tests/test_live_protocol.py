@@ -95,9 +95,8 @@ def _two_links_with_tlog(tmp_path: Path):
     ]
     vehicle = Vehicle(CONSISTENT)
     urls = [f"udpout:127.0.0.1:{c.port.getsockname()[1]}" for c in clients]
-    ap = Autopilot(vehicle, urls)
     tlog = Tlog(tmp_path / "run.tlog")
-    tlog.attach(ap)
+    ap = Autopilot(vehicle, urls, taps=(tlog,))
     ap.start()
     return vehicle, ap, tlog, clients, live_loop(LockstepClock(), vehicle, ap)
 

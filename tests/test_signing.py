@@ -26,9 +26,9 @@ SAFETY_ARMED = 128
 
 @pytest.fixture
 def signed(tmp_path):
-    s = LiveSim(CONSISTENT)
-    s.signing = Signing(KEY, policy_ids(D, DEFAULT_UNSIGNED), tmp_path / "ts", tmp_path / "key")
-    s.signing.attach(s.ap)
+    signing = Signing(KEY, policy_ids(D, DEFAULT_UNSIGNED), tmp_path / "ts", tmp_path / "key")
+    s = LiveSim(CONSISTENT, taps=(signing,))
+    s.signing = signing
     yield s
     s.signing.close()
     s.close()
@@ -118,8 +118,7 @@ def _arm_frame(s: LiveSim) -> bytes:
 def test_timestamp_persisted_and_monotonic_across_restarts(tmp_path):
     state = tmp_path / "ts"
     first = Signing(KEY, frozenset(), state)
-    with LiveSim(CONSISTENT) as s:
-        first.attach(s.ap)
+    with LiveSim(CONSISTENT, taps=(first,)) as s:
         s.run(2.0)  # signed telemetry: the channel's timestamp moves on
         used = first.current()
         first.close()

@@ -16,7 +16,7 @@ from vfc import config, persist
 from vfc.errors import VfcError
 
 if TYPE_CHECKING:
-    from vfc.mavlink.autopilot import Autopilot
+    from vfc.mavlink.autopilot import Autopilot, LinkTap
     from vfc.mavlink.signing import Signing
     from vfc.mavlink.tlog import Tlog
     from vfc.vehicle import Vehicle
@@ -68,37 +68,30 @@ class RunSafety:
         self.cfg = self.store.load() if self.store else base
         self.tlog: Tlog | None = None
         self.signing: Signing | None = None
-        self._opts = opts
-
-    def attach(self, vehicle: Vehicle, ap: Autopilot) -> None:
-        """Before ap.start(): hook persistence, the tlog and signing into the vehicle and the autopilot."""
-        opts = self._opts
-        if self.store is not None:
-            from vfc.flight_types import Severity
-
-            store = self.store
-
-            def persist_config(cfg: config.Config) -> None:
-                try:
-                    store.save(cfg)
-                except (OSError, ValueError) as exc:
-                    log.error("parameters not saved to %s: %s", store.path, exc)
-                    vehicle.notices.append((Severity.ERROR, f"Parameters not saved: {exc}"[:50]))
-
-            vehicle.on_config = persist_config
         if opts.tlog:
             from vfc.mavlink.tlog import Tlog
 
             self.tlog = Tlog(opts.tlog)
-            self.tlog.attach(ap)
         if opts.signing_key:
-            from vfc.mavlink import signing
+            from vfc.mavlink import pymav, signing
 
             key = signing.read_key(opts.signing_key)
-            allowed = signing.policy_ids(ap.d, list(opts.signing_allow_unsigned))
+            allowed = signing.policy_ids(pymav.dialect(), list(opts.signing_allow_unsigned))
             state = opts.signing_state or f"{opts.signing_key}.timestamp"
             self.signing = signing.Signing(key, allowed, state, opts.signing_key)
-            self.signing.attach(ap)
+
+    @property
+    def taps(self) -> tuple[LinkTap, ...]:
+        """What the Autopilot is given to see every link and frame: the tlog, signing."""
+        return tuple(t for t in (self.tlog, self.signing) if t is not None)
+
+    def persist(self, cfg: config.Config) -> None:
+        """The vehicle's on_config: save every accepted configuration (--params); OSError when it cannot."""
+        if self.store is not None:
+            try:
+                self.store.save(cfg)
+            except (OSError, ValueError) as exc:  # ValueError: a value TOML cannot hold
+                raise OSError(f"{self.store.path}: {exc}") from exc
 
     def shutdown(self, vehicle: Vehicle, ap: Autopilot) -> float:
         """Disarm, tell the links (STATUSTEXT, a last HEARTBEAT), save the signing timestamp, close the

@@ -12,7 +12,7 @@ import math
 import select
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import Any, Protocol
 
 from vfc.config import Config
 from vfc.errors import VfcError
@@ -34,11 +34,38 @@ STATUSTEXT_CHUNKS = 256  # chunk_seq is one byte
 FTP_NAK, FTP_FILE_NOT_FOUND = 129, 10
 
 
+Handler = Callable[[Channel, Message], None]
+Say = Callable[..., None]  # statustext(severity, text, throttle_s=0.0): a STATUSTEXT on every link
+
+
+class LinkTap(Protocol):
+    """What sees every link an Autopilot opens and every frame it parses (the tlog, signing). Given to
+    the Autopilot when it is made (vfc.runtime.build); the Autopilot binds it once."""
+
+    def bind(self, say: Say) -> dict[str, Handler]:
+        """How the tap speaks to the links; returns the message types it answers (e.g. SETUP_SIGNING)."""
+        ...
+
+    def open_channel(self, ch: Channel) -> None:
+        """A link is open; nothing has been sent on it yet."""
+        ...
+
+    def received(self, ch: Channel, m: Message) -> None:
+        """A frame parsed on ch (BAD_DATA included), before it is handled."""
+        ...
+
+
 class Autopilot:
-    """A PX4-looking MAVLink autopilot in front of a Vehicle, on any number of links."""
+    """A PX4-looking MAVLink autopilot in front of a Vehicle, on any number of links; `taps` see every
+    link and frame (LinkTap)."""
 
     def __init__(
-        self, vehicle: Vehicle, urls: list[str], sysid: int = 1, streams: tuple[Stream, ...] = ()
+        self,
+        vehicle: Vehicle,
+        urls: list[str],
+        sysid: int = 1,
+        streams: tuple[Stream, ...] = (),
+        taps: tuple[LinkTap, ...] = (),
     ) -> None:
         if not 1 <= sysid <= 255:
             raise VfcError(f"--sysid {sysid}: must be 1..255")
@@ -62,11 +89,8 @@ class Autopilot:
         self._polled: dict[int, int] = {}  # channel index -> fd of its UDP socket
         self._after: list[tuple[Channel, Message]] = []
         self._throttle: dict[str, float] = {}
-        # Called with (channel, message) for every parsed frame, BAD_DATA included (tlog, signing).
-        self.rx_hooks: list[Callable[[Channel, Message], None]] = []
-        # Called with each channel start() opens, before anything is sent on it (signing, tlog).
-        self.channel_hooks: list[Callable[[Channel], None]] = []
-        self._dispatch = {
+        self._taps = taps
+        self._dispatch: dict[str, Handler] = {
             "HEARTBEAT": self._heartbeat,
             "COMMAND_LONG": self.commands.handle,
             "COMMAND_INT": self.commands.handle,
@@ -91,9 +115,8 @@ class Autopilot:
             "FILE_TRANSFER_PROTOCOL": self._ftp,
         }
 
-    def handle(self, mtype: str, handler: Callable[[Channel, Message], None]) -> None:
-        """Answer messages of a type with handler(channel, message) (SETUP_SIGNING: vfc.mavlink.signing)."""
-        self._dispatch[mtype] = handler
+        for tap in taps:
+            self._dispatch.update(tap.bind(self.statustext))
 
     def add_stream(self, stream: Stream) -> None:
         """Send a stream from outside vfc (vfc.mavlink.streams.Stream) from now on, on every link."""
@@ -108,8 +131,8 @@ class Autopilot:
             link = open_link(url)
             link.open()
             ch = Channel(i, link, self.d, self.sysid)
-            for hook in self.channel_hooks:
-                hook(ch)
+            for tap in self._taps:
+                tap.open_channel(ch)
             self.scheduler.add_channel(ch, self.vehicle.k)
             self.channels.append(ch)
             fd = link.fileno()
@@ -154,8 +177,8 @@ class Autopilot:
                     continue
                 peer = False
                 for m in msgs:
-                    for hook in self.rx_hooks:
-                        hook(ch, m)
+                    for tap in self._taps:
+                        tap.received(ch, m)
                     if not peer and _valid(m, signed_only):
                         ch.link.heard(i)  # replies go to senders of valid (signing on: signed) frames
                         peer = True

@@ -30,7 +30,7 @@ from vfc.mavlink.ports import Message
 from vfc.persist import write_atomic
 
 if TYPE_CHECKING:
-    from vfc.mavlink.autopilot import Autopilot
+    from vfc.mavlink.autopilot import Handler, Say
 
 log = logging.getLogger("vfc.signing")
 EPOCH_2015 = 1420070400
@@ -97,24 +97,34 @@ class Signing:
         self.timestamp = max(now_stamp(), self._persisted() + MARGIN)
         self.refused = 0
         self.channels: list[Channel] = []
-        self.ap: Autopilot | None = None
+        self._say: Say | None = None
         self._saved = -1
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
 
-    # ---- wiring -------------------------------------------------------------------------------------
-    def attach(self, ap: Autopilot) -> None:
-        """Sign on every channel the autopilot opens; refuse unsigned input; answer SETUP_SIGNING."""
-        self.ap = ap
-        for ch in ap.channels:  # already open (an Autopilot started before signing was attached)
-            self._setup_channel(ch)
-        ap.channel_hooks.append(self._setup_channel)
-        ap.rx_hooks.append(self._received)
-        ap.handle("SETUP_SIGNING", self._setup_signing)
-        self._save()
-        if self.state_path is not None:
+    # ---- a LinkTap of the Autopilot (vfc.mavlink.autopilot) ------------------------------------------
+    def bind(self, say: Say) -> dict[str, Handler]:
+        """Refusals are told with say; SETUP_SIGNING is answered here."""
+        self._say = say
+        return {"SETUP_SIGNING": self._setup_signing}
+
+    def open_channel(self, ch: Channel) -> None:
+        """Sign on ch; the first channel saves the timestamp and starts persisting it."""
+        self._setup_channel(ch)
+        if self._saved < 0:
+            self._save()
+        if self.state_path is not None and self._thread is None:
             self._thread = threading.Thread(target=self._persist_loop, name="vfc-signing-state", daemon=True)
             self._thread.start()
+
+    def received(self, ch: Channel, m: Message) -> None:
+        if m.get_type() == "BAD_DATA" and getattr(m, "reason", "") == "Invalid signature":
+            self.refused += 1
+            self._tell(Severity.WARNING, REFUSED_TEXT, throttle_s=5.0)
+
+    def _tell(self, sev: Severity, text: str, throttle_s: float = 0.0) -> None:
+        if self._say is not None:
+            self._say(sev, text, throttle_s=throttle_s)
 
     def close(self) -> None:
         self._stop.set()
@@ -150,27 +160,22 @@ class Signing:
     def _allow(self, mav: Any, msg_id: int) -> bool:
         return msg_id in self.allowed
 
-    def _received(self, ch: Channel, m: Message) -> None:
-        if m.get_type() == "BAD_DATA" and getattr(m, "reason", "") == "Invalid signature":
-            self.refused += 1
-            self.ap.statustext(Severity.WARNING, REFUSED_TEXT, throttle_s=5.0)
-
     # ---- SETUP_SIGNING ------------------------------------------------------------------------------
     def _setup_signing(self, ch: Channel, m: Message) -> None:
         if self.key is None or not m.get_signed():
-            self.ap.statustext(Severity.WARNING, "SETUP_SIGNING refused: not signed with the current key")
+            self._tell(Severity.WARNING, "SETUP_SIGNING refused: not signed with the current key")
             return
         key = bytes(m.secret_key)
         if not any(key) and m.initial_timestamp == 0:
             self.key = None
             if self.key_path is not None:
                 self.key_path.unlink(missing_ok=True)
-            self.ap.statustext(Severity.WARNING, "Signing disabled by SETUP_SIGNING")
+            self._tell(Severity.WARNING, "Signing disabled by SETUP_SIGNING")
         else:
             if self.key_path is not None:
                 write_atomic(self.key_path, key.hex() + "\n")
             self.key = key
-            self.ap.statustext(Severity.NOTICE, "Signing key changed by SETUP_SIGNING")
+            self._tell(Severity.NOTICE, "Signing key changed by SETUP_SIGNING")
         self.timestamp = max(self.current(), m.initial_timestamp)
         chans, self.channels = self.channels, []
         for c in chans:

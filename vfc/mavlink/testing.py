@@ -14,6 +14,7 @@ from typing import Any
 from vfc import config
 from vfc.bus.session import BusConfig
 from vfc.mavlink import pymav
+from vfc.mavlink.autopilot import LinkTap
 from vfc.mavlink.streams import Stream
 from vfc.runtime.build import RunOptions, build
 from vfc.runtime.clock import LockstepClock
@@ -45,7 +46,8 @@ class TimedOut(AssertionError):
 
 class LiveSim:
     """Vehicle + autopilot (GCS link `udpout` to a free port) + a pymavlink `udpin` client on that port;
-    `streams`: telemetry streams added from outside vfc (vfc.mavlink.streams.Stream)."""
+    `streams`: telemetry streams added from outside vfc (vfc.mavlink.streams.Stream); `taps`: observers
+    of every link and frame (vfc.mavlink.autopilot.LinkTap: signing, a tlog)."""
 
     def __init__(
         self,
@@ -55,11 +57,12 @@ class LiveSim:
         vehicle: Vehicle | None = None,
         bus: BusConfig | None = None,
         streams: tuple[Stream, ...] = (),
+        taps: tuple[LinkTap, ...] = (),
     ) -> None:
         self.cfg = cfg or config.build({})
         self.mavutil = pymav.mavutil()
         self.client, self.port = listen()
-        opts = RunOptions((f"udpout:127.0.0.1:{self.port}",), sysid, bus=bus, streams=streams)
+        opts = RunOptions((f"udpout:127.0.0.1:{self.port}",), sysid, bus=bus, streams=streams, taps=taps)
         self.running = build(self.cfg, opts, LockstepClock(), vehicle)  # as `vfc run` builds it
         self.vehicle, self.ap, self.loop = self.running.vehicle, self.running.ap, self.running.loop
         self.inbox: deque[Any] = deque(maxlen=200_000)

@@ -21,7 +21,7 @@ from vfc.mavlink.links import Channel
 from vfc.mavlink.ports import Message
 
 if TYPE_CHECKING:
-    from vfc.mavlink.autopilot import Autopilot
+    from vfc.mavlink.autopilot import Handler, Say
 
 FLUSH_S = 0.5
 _STAMP = struct.Struct(">Q")
@@ -64,13 +64,11 @@ class Tlog:
             self._fh.close()
             self._fh = None
 
-    # ---- wiring into an Autopilot -------------------------------------------------------------------
-    def attach(self, ap: Autopilot) -> None:
-        """Log every frame the autopilot's channels send (their links wrapped) and every frame parsed."""
-        ap.channel_hooks.append(self._wrap_channel)
-        ap.rx_hooks.append(self._received)
+    # ---- a LinkTap of the Autopilot (vfc.mavlink.autopilot): every frame sent and parsed -------------
+    def bind(self, say: Say) -> dict[str, Handler]:
+        return {}
 
-    def _wrap_channel(self, ch: Channel) -> None:
+    def open_channel(self, ch: Channel) -> None:
         link = _RecordingLink(ch.link, self)
         ch.link = link
         ch.mav.file = link
@@ -99,7 +97,7 @@ class Tlog:
         counts[index] = n
         return n > max((c for i, c in counts.items() if i != index), default=0)
 
-    def _received(self, ch: Channel, m: Message) -> None:
+    def received(self, ch: Channel, m: Message) -> None:
         if m.get_type() != "BAD_DATA":
             self.record(m.get_msgbuf())
 

@@ -14,7 +14,7 @@ from vfc.bus.session import BusConfig
 from vfc.bus.zenoh_backend import ZenohBus
 from vfc.config import Config
 from vfc.crash_safety import RunSafety, SafetyOptions
-from vfc.mavlink.autopilot import Autopilot
+from vfc.mavlink.autopilot import Autopilot, LinkTap
 from vfc.mavlink.streams import Stream
 from vfc.runtime.clock import Clock
 from vfc.runtime.live import live_loop
@@ -34,6 +34,7 @@ class RunOptions:
     safety: SafetyOptions = field(default_factory=SafetyOptions)  # --params, --tlog, --signing-*
     bus: BusConfig | None = None  # the Zenoh bus; None: no session at all
     streams: tuple[Stream, ...] = ()  # telemetry streams added from outside vfc (vfc.mavlink.streams)
+    taps: tuple[LinkTap, ...] = ()  # more observers of every link and frame (vfc.mavlink.autopilot)
 
 
 @dataclass(slots=True)
@@ -67,13 +68,13 @@ def build(cfg: Config, opts: RunOptions, clock: Clock, vehicle: Vehicle | None =
     """Wire a live vehicle of cfg (with --params' persisted values applied) behind its autopilot and loop.
     `vehicle`: one built by the caller instead (a test's own vehicle); persisted parameters then do not
     apply to it."""
-    safety = RunSafety(opts.safety, cfg)
+    safety = RunSafety(opts.safety, cfg)  # parameter persistence, tlog, signing (docs/reliability.md)
     if vehicle is None:
         cfg = safety.cfg
-        vehicle = Vehicle(cfg, Scenario.from_config(cfg).initial if opts.scenario else None)
+        initial = Scenario.from_config(cfg).initial if opts.scenario else None
+        vehicle = Vehicle(cfg, initial, on_config=safety.persist)
         if opts.scenario:
             vehicle.fly_scenario()
-    ap = Autopilot(vehicle, list(opts.urls), sysid=opts.sysid, streams=opts.streams)
-    loop = live_loop(clock, vehicle, ap)
-    safety.attach(vehicle, ap)  # parameter persistence, tlog, signing (docs/reliability.md)
-    return Running(vehicle, ap, loop, safety, opts.bus)
+    taps = safety.taps + opts.taps
+    ap = Autopilot(vehicle, list(opts.urls), sysid=opts.sysid, streams=opts.streams, taps=taps)
+    return Running(vehicle, ap, live_loop(clock, vehicle, ap), safety, opts.bus)

@@ -45,7 +45,14 @@ def resting_state(cfg: Config) -> State:
 class Vehicle(Parameters, Modes, Navigator, Missions, Offboard, LandDetector, Disturbances):
     """The plant, the controller and the flight logic; `tick()` advances one base tick of dt seconds."""
 
-    def __init__(self, cfg: Config, initial: State | None = None) -> None:
+    def __init__(
+        self,
+        cfg: Config,
+        initial: State | None = None,
+        on_config: Callable[[Config], None] | None = None,
+    ) -> None:
+        """initial: the start state (default: resting at the scenario's start); on_config: called with
+        every configuration the vehicle accepts (vfc run --params saves it; OSError: not saved)."""
         self.cfg = cfg
         self.dt = cfg.sim.dt
         self.plant = Plant(PlantParams.from_config(cfg), initial or resting_state(cfg))
@@ -99,8 +106,7 @@ class Vehicle(Parameters, Modes, Navigator, Missions, Offboard, LandDetector, Di
         self._takeoff_z = cfg.flight.takeoff_alt  # the altitude Takeoff mode climbs to when armed
         self._throttled: dict[str, float] = {}
         self._status: VehicleStatus | None = None
-        # Called with every accepted configuration before set_config returns (vfc run persists it).
-        self.on_config: Callable[[Config], None] | None = None
+        self.on_config = on_config
         self.crashed_at: float | None = None  # time the vehicle flipped (reported until a forced arm)
         self._set_plant_constants()
 

@@ -3,6 +3,8 @@ controller swapped by vfc.control.factory when CTL_CONTROLLER changes, failsafe 
 
 from __future__ import annotations
 
+import logging
+
 from vfc import config
 from vfc.config import Config
 from vfc.control.factory import retune
@@ -13,6 +15,7 @@ from vfc.vehicle.base import VehicleBase, deny
 IDLE_SHARE = 0.3  # armed on the ground, the rotors idle at this share of the hover speed
 CONTROL_SECTIONS = frozenset({"position", "attitude", "rotor", "control", "pid"})
 PLANT_SECTIONS = frozenset({"vehicle", "scenario"})
+log = logging.getLogger("vfc.vehicle")
 
 
 class Parameters(VehicleBase):
@@ -42,7 +45,11 @@ class Parameters(VehicleBase):
         if cfg.flight.cruise_speed != old.flight.cruise_speed:
             self.speed_mps = cfg.flight.cruise_speed
         if self.on_config is not None:
-            self.on_config(cfg)
+            try:
+                self.on_config(cfg)  # vfc run --params: saved (applied here whatever happens)
+            except OSError as exc:
+                log.error("parameters not saved: %s", exc)
+                self._notice(Severity.ERROR, f"Parameters not saved: {exc}"[:50])
         return ACCEPTED
 
     def _swap_controller(self, cfg: Config, sections: set[str], changed: list[config.ParamSpec]) -> None:
