@@ -124,6 +124,16 @@ def test_an_unresolvable_link_address_is_one_line_exit_2(host):
     assert line.startswith(f"vfc: link 'udpout:{host}:14550': cannot resolve"), line
 
 
+def test_a_tcp_link_nobody_listens_on_is_one_line_exit_2():
+    """pymavlink's own retry prints ("... sleeping") do not reach the user: one line, stdout empty."""
+    port = free_tcp_port()  # nobody listens there
+    gcs = f"tcp:127.0.0.1:{port}"
+    proc = cli("vfc", "run", "--config", CFG, "--api", "none", "--gcs", gcs, "--duration", "1")
+    line = one_line(proc)
+    assert line.startswith(f"vfc: link 'tcp:127.0.0.1:{port}':") and "refused" in line, line
+    assert proc.stdout == ""
+
+
 @pytest.mark.parametrize("host", ["a..b"])
 def test_a_ground_tool_with_an_unresolvable_vehicle_address_is_one_line_at_once(host):
     """Not a wait for a heartbeat that cannot come: the name is resolved before anything is sent."""

@@ -8,12 +8,17 @@ whoever talks. Other pymavlink connection strings (tcp:, tcpin:, serial devices)
 
 from __future__ import annotations
 
+import contextlib
+import io
+import logging
 import socket
 import time
 from typing import Any
 
 from vfc.errors import VfcError
 from vfc.mavlink.wire import encoder
+
+log = logging.getLogger("vfc.mavlink")
 
 MAX_PEERS = 8  # a link replies to at most this many distinct talkers at once
 PEER_TIMEOUT_S = 5.0  # wall seconds without a valid frame after which a talker's slot is free again
@@ -155,10 +160,15 @@ class MavutilLink:
     def open(self) -> None:
         from vfc.mavlink import pymav
 
+        said = io.StringIO()  # mavutil prints its retries ("... sleeping"): logged, not on stdout
         try:
-            self.conn = pymav.mavutil().mavlink_connection(self.url, autoreconnect=True)
+            with contextlib.redirect_stdout(said):
+                self.conn = pymav.mavutil().mavlink_connection(self.url, autoreconnect=True)
         except Exception as exc:  # mavutil raises whatever the transport raises
             raise VfcError(f"link {self.url!r}: {exc}") from None
+        finally:
+            for line in said.getvalue().splitlines():
+                log.debug("link %r: %s", self.url, line)
 
     def heard(self, i: int) -> None:
         pass  # mavutil keeps its own peer
