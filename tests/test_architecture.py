@@ -97,3 +97,11 @@ def test_the_builder_applies_persisted_parameters_and_disarms_on_close(tmp_path)
     finally:
         running.close()
     assert not v.armed  # `vfc run`'s goodbye: disarmed before the links close
+
+
+def test_every_mode_is_one_flight_mode_object_and_one_wire_line():
+    from vfc.vehicle.flight_modes import MODE_TYPES, build_modes
+
+    assert sorted(m.name for m in build_modes()) == sorted(m.name for m in Mode)
+    assert len({cls.mode for cls in MODE_TYPES}) == len(MODE_TYPES)  # no mode twice
+    assert sorted(e.mode.name for e in convert.VFC_MODES) == sorted(m.name for m in Mode)
