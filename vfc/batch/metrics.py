@@ -10,14 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from vfc import metrics as _fm
 from vfc.batch._np import copyto as _copyto
 from vfc.batch._np import nnz as _nnz
-from vfc.metrics import ARRIVE_HOLD_S, ARRIVE_M2, BAND, TABLE3
-
-# Loss-of-control limits of flight_metrics (absent from older cores: then not reported).
-_LOST_TILT = getattr(_fm, "LOST_TILT_RAD", None)
-_LOST_DIST = getattr(_fm, "LOST_DISTANCE_M", None)
+from vfc.metrics import ARRIVE_HOLD_S, ARRIVE_M2, BAND, LOST_DISTANCE_M, LOST_TILT_RAD, TABLE3
 
 AXES = ("x", "y", "z", "yaw")
 # Rows the accumulator holds before applying their updates at once: at most CHUNK, and a (rows, 4, N)
@@ -129,15 +124,14 @@ class MetricsAccumulator:
             self.step = self.target - self.y0
             self.band = BAND * np.abs(self.step)
             self.sign = np.where(self.step > 0, 1.0, -1.0)
-            if _LOST_DIST is not None:
-                d = self.target[:3] - self.y0[:3]
-                span = (d[0] ** 2 + d[1] ** 2 + d[2] ** 2) ** 0.5
-                self.lost_limit = (span + _LOST_DIST) ** 2
+            d = self.target[:3] - self.y0[:3]
+            span = (d[0] ** 2 + d[1] ** 2 + d[2] ** 2) ** 0.5
+            self.lost_limit = (span + LOST_DISTANCE_M) ** 2
         # pre: row before the pulse (its index below the first one at or after the pulse), per vehicle;
         # the same for every vehicle while t is before the earliest or at / after the latest pulse:
         # regime 0 every vehicle before, 2 none, 1 per vehicle. A chunk holds rows of one regime.
         regime = 0 if t < self._pulse_first else 1 if t < self._pulse_last else 2
-        lost = _LOST_TILT is not None and tilt is not None
+        lost = tilt is not None
         j = self._j
         if j and (regime != self._regime or lost != self._lost_rows):
             self._flush()
@@ -193,7 +187,7 @@ class MetricsAccumulator:
                 c2 = np.multiply(cs[:, 0], cs[:, 1], self._ccos2[:j])
                 np.fmin(self._min_cos, np.fmin.reduce(c2, axis=0), self._min_cos)
             # control_lost_at: first row flipped past 90 deg or flown LOST_DISTANCE_M beyond the span.
-            gone = np.greater(tmax, _LOST_TILT, self._cg[:j])
+            gone = np.greater(tmax, LOST_TILT_RAD, self._cg[:j])
             np.logical_or(gone, np.greater(d2, self.lost_limit, self._cg2[:j]), gone)
             if _nnz(gone):
                 new = gone.any(axis=0) & np.isnan(self.control_lost)
@@ -302,8 +296,7 @@ class MetricsAccumulator:
                 ok &= row
         res["table3.torque_bounded"] = self.within & flying
         ok &= self.within
-        if _LOST_TILT is not None:
-            res["control_lost_at_s"] = self.control_lost.copy()
+        res["control_lost_at_s"] = self.control_lost.copy()
         res["pass"] = ok
         # arrival_metrics (survived here: no loss of control; the caller adds the plant's divergence).
         a = self._last_far1  # the first row of the final stretch within ARRIVE_M

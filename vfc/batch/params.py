@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from vfc.choices import AllocationKind
 from vfc.config import Config
 
 
@@ -225,6 +226,6 @@ class BatchParams:
             k=_col(cfgs, "rotor", "k"),
             c_gain=_col(cfgs, "rotor", "d_bound") + _col(cfgs, "rotor", "eta"),
             blayer=_col(cfgs, ctl, "boundary_layer"),
-            feedforward=np.array([getattr(c.control, "feedforward", True) for c in cfgs]),
-            alloc_clip=np.array([getattr(c.control, "allocation", "priority") == "clip" for c in cfgs]),
+            feedforward=np.array([c.control.feedforward for c in cfgs]),
+            alloc_clip=np.array([c.control.allocation is AllocationKind.CLIP for c in cfgs]),
         )

@@ -45,7 +45,7 @@ def main_run(
     write_runs_csv(out / "runs.csv", sampled, res)
     meta = {
         "config": base.source,
-        "controller": getattr(base.control, "controller", "nftsm"),
+        "controller": base.control.controller.value,
         "shape": base.scenario.shape,
         "seed": seed,
         "model": model,
