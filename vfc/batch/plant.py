@@ -1,6 +1,6 @@
 """The paper's quadrotor model for N vehicles at once: vfc.plant.dynamics with every scalar an (N,) array.
 
-Same phases and the same float operations in the same order as `make_derivative` and `Plant.step`
+Same phases and the same float operations in the same order as `vfc.plant.dynamics` (`kernel`, `Plant.step`)
 (saturate motor torque -> RK4 over rigid body and rotors -> rotors never reverse -> ground contact ->
 divergence freezes the vehicle), so each column is bit-for-bit the single-vehicle result. All buffers
 are allocated once; every operation writes into them (`out=`), so a step makes no temporaries of size N
