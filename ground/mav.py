@@ -13,7 +13,6 @@ MAVLink's local frame is NED: north = y, east = x, down = -z; yaw_ned = pi/2 - y
 
 from __future__ import annotations
 
-import math
 from types import ModuleType
 
 from vfc.mavlink import pymav
@@ -21,10 +20,12 @@ from vfc.mavlink.convert import (
     PX4_MAIN_AUTO,
     PX4_MODES,
     enu_to_ned,
+    euler_enu,
     flu_frd,
     ned_to_enu,
     param_decode,
     param_encode,
+    quat_to_euler,
     yaw_enu_to_ned,
     yaw_ned_to_enu,
 )
@@ -70,6 +71,7 @@ __all__ = [
     "MavCmd",
     "custom_mode",
     "enu_to_ned",
+    "euler_enu",
     "force_pulse",
     "load",
     "mode_name",
@@ -99,19 +101,3 @@ def force_pulse(force_enu_n: tuple[float, float, float], duration_s: float) -> t
 def torque_pulse(torque_flu_nm: tuple[float, float, float], duration_s: float) -> tuple[float, ...]:
     """MAV_CMD_USER_2's params of a torque pulse about body FLU: about FRD x, y, z N m, duration s."""
     return (*flu_frd(*torque_flu_nm), duration_s)
-
-
-def euler_enu(roll_frd: float, pitch_frd: float, yaw_ned: float) -> tuple[float, float, float]:
-    """ATTITUDE's ZYX Euler angles of body FRD in NED as those of body FLU in ENU (roll, pitch, yaw)."""
-    return roll_frd, -pitch_frd, yaw_ned_to_enu(yaw_ned)
-
-
-def quat_to_euler(q: tuple[float, float, float, float]) -> tuple[float, float, float]:
-    """ZYX Euler angles (roll, pitch, yaw) of a (w, x, y, z) quaternion, in its own frames (FRD/NED)."""
-    w, x, y, z = q
-    s = max(-1.0, min(1.0, 2.0 * (w * y - z * x)))
-    return (
-        math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y)),
-        math.asin(s),
-        math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)),
-    )

@@ -14,6 +14,8 @@ MAX_VEL_MPS = 50.0
 MAX_ACC_MPS2 = 50.0
 MAX_YAW_RAD = 4.0 * math.pi
 MAX_YAW_RATE_RADS = 20.0
+MAX_BODY_RATE_RADS = 20.0  # an offboard body rate beyond this is absurd and ignored whole
+MAX_THRUST_N = 1e4  # so is a collective thrust beyond this (or below zero)
 
 
 class Mode(enum.Enum):
@@ -83,6 +85,17 @@ class OffboardTarget:
     acc_enu_mps2: tuple[float, float, float] | None = None
     yaw_rad: float | None = None  # ENU yaw (from east, CCW)
     yaw_rate_rads: float | None = None  # about world z (up)
+
+
+@dataclass(frozen=True, slots=True)
+class AttitudeTarget:
+    """One offboard attitude or body-rate setpoint with a collective thrust (SET_ATTITUDE_TARGET):
+    exactly one of euler_rad and rate_body_rads is given (body FLU, world ENU, SI)."""
+
+    thrust_n: float  # collective thrust along body z (up), N
+    euler_rad: tuple[float, float, float] | None = None  # roll, pitch (FLU), yaw (ENU), rad
+    # (p, q, r) about body FLU, rad/s; None on an axis: the rate measured when the setpoint arrives (PX4)
+    rate_body_rads: tuple[float | None, float | None, float | None] | None = None
 
 
 class ItemKind(enum.Enum):

@@ -15,8 +15,9 @@ from vfc.control.allocation import Allocation, allocate, allocate_clip
 from vfc.control.attitude import AttitudeGains, attitude_law
 from vfc.control.filters import first_order, second_order
 from vfc.control.position import PositionGains, adapt, invert_thrust, position_law
+from vfc.control.rate import RateGains, rate_law
 from vfc.control.rotor import RotorGains, rotor_law
-from vfc.control.setpoint import AttitudeSetpoint, Setpoint
+from vfc.control.setpoint import AttitudeSetpoint, RateSetpoint, Setpoint
 from vfc.numeric import wrap_pi
 from vfc.plant.state import EULER, POS, RATE, ROTORS, VEL
 
@@ -36,6 +37,7 @@ class Gains:
     rotor_k: float  # 1 - exp(-dt / rotor_tau), the omega_d filter's discrete gain at dt
     feedforward: bool  # pass the filters' derivatives on (False: zero, for the study of gap 7)
     allocate: Callable[..., tuple[float, float, float, float]]  # allocate or allocate_clip (gap 8)
+    rate: RateGains  # the body-rate loop of update_rates (vfc.control.rate; not the paper's)
 
     def filter_gain(self, dt: float) -> float:
         """The omega_d filter's discrete gain for this dt (precomputed for the configured tick)."""
@@ -56,6 +58,7 @@ class Gains:
             1.0 - math.exp(-cfg.sim.dt / c.rotor_filter_tau),
             c.feedforward,
             allocate if c.allocation == AllocationKind.PRIORITY else allocate_clip,
+            RateGains.from_config(cfg),
         )
 
 
@@ -84,6 +87,8 @@ class Cascade:
         self.torque_d = (0.0, 0.0, 0.0)  # tau_a asked of the allocation, N m
         self.w_d = x[ROTORS]  # rotor speed setpoints, rad/s
         self.tau_cmd = (0.0, 0.0, 0.0, 0.0)  # commanded motor torques, N m
+        self.rate_i = (0.0, 0.0, 0.0)  # the rate law's integrals (update_rates only), rad/s^2
+        self.rate_prev = x[RATE]  # body rates one tick ago, rad/s
 
     def update(self, x: tuple[float, ...], sp: Setpoint, dt: float) -> tuple[float, float, float, float]:
         """One tick of all three loops; returns the commanded motor torques tau_i (before sat)."""
@@ -104,6 +109,17 @@ class Cascade:
         roll_d, pitch_d, yaw_d = att.euler_rad
         return self.inner(x, att.thrust_n, roll_d, pitch_d, yaw_d, dt)
 
+    def update_rates(
+        self, x: tuple[float, ...], rsp: RateSetpoint, dt: float
+    ) -> tuple[float, float, float, float]:
+        """One tick of the body-rate law (vfc.control.rate; the paper has none) toward body rates and a
+        collective thrust, then the allocation and rotor loop; the attitude command filter restarts at
+        the measured attitude (a later attitude or position command starts from there), d_hat held."""
+        tau_a, integ = rate_law(rsp.rate_body_rads, x[RATE], self.rate_prev, self.rate_i, self.gains.rate, dt)
+        e = x[EULER]
+        self.att_x, self.att_v, self.att_a = e, _ZERO3, _ZERO3
+        return self.drive(x, rsp.thrust_n, tau_a, (e[0], e[1], e[2]), dt, integ)
+
     def inner(
         self, x: tuple[float, ...], thrust: float, roll_d: float, pitch_d: float, yaw_d: float, dt: float
     ) -> tuple[float, float, float, float]:
@@ -123,12 +139,26 @@ class Cascade:
         dref, ddref = (self.att_v, self.att_a) if ff else (_ZERO3, _ZERO3)
         tau_a, s2 = attitude_law(x[EULER], x[RATE], rotor, self.att_x, dref, ddref, self.d2, g.att)
         self.d2 = adapt(self.d2, s2, g.att.axes, dt)
-        # Allocation (inverse mixer) and the rotor speed loop with its observer.
+        return self.drive(x, thrust, tau_a, (roll_d, pitch_d, yaw_d), dt)
+
+    def drive(
+        self,
+        x: tuple[float, ...],
+        thrust: float,
+        tau_a: tuple[float, float, float],
+        euler_d: tuple[float, float, float],
+        dt: float,
+        rate_i: tuple[float, float, float] = _ZERO3,
+    ) -> tuple[float, float, float, float]:
+        """Allocation (inverse mixer) and the rotor speed loop with its observer, toward (T, tau_a);
+        euler_d is reported as the attitude asked, rate_i kept as the rate law's integrals."""
+        g = self.gains
+        ff = g.feedforward
         w_d = g.allocate(thrust, tau_a[0], tau_a[1], tau_a[2], g.alloc)
         wf, integ, z = self.w_f, self.integ, self.z
         k = g.rotor_k if dt == g.dt else g.filter_gain(dt)
         tf, rg = g.rotor_tau, g.rot
-        w1, w2, w3, w4 = rotor
+        w1, w2, w3, w4 = x[ROTORS]
         f1, d1 = first_order(wf[0], w_d[0], tf, k)
         f2, d2 = first_order(wf[1], w_d[1], tf, k)
         f3, d3 = first_order(wf[2], w_d[2], tf, k)
@@ -142,7 +172,8 @@ class Cascade:
         self.w_f, self.integ, self.z = (f1, f2, f3, f4), (i1, i2, i3, i4), (z1, z2, z3, z4)
         tau = (c1, c2, c3, c4)
         self.thrust = thrust
-        self.euler_d = (roll_d, pitch_d, yaw_d)
+        self.euler_d = euler_d
+        self.rate_i, self.rate_prev = rate_i, x[RATE]
         self.torque_d = tau_a
         self.w_d = w_d
         self.tau_cmd = tau

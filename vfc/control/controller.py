@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import Any, Protocol
 
-from vfc.control.setpoint import AttitudeSetpoint, Setpoint
+from vfc.control.setpoint import AttitudeSetpoint, RateSetpoint, Setpoint
 
 Torques = tuple[float, float, float, float]
 
@@ -30,6 +30,10 @@ class Controller(Protocol):
 
     def update_attitude(self, x: tuple[float, ...], att: AttitudeSetpoint, dt: float) -> Torques:
         """One tick at state x toward an attitude and collective thrust, the position loop skipped."""
+        ...
+
+    def update_rates(self, x: tuple[float, ...], rsp: RateSetpoint, dt: float) -> Torques:
+        """One tick at state x toward body rates and a collective thrust (vfc.control.rate's law)."""
         ...
 
     def reset(self, x: tuple[float, ...]) -> None:

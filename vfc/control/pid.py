@@ -19,8 +19,9 @@ from vfc.config import Config
 from vfc.control.allocation import Allocation, allocate, allocate_clip
 from vfc.control.filters import first_order
 from vfc.control.position import PositionGains, invert_thrust
+from vfc.control.rate import RateGains, rate_axis, rate_law
 from vfc.control.rotor import RotorGains, rotor_law
-from vfc.control.setpoint import AttitudeSetpoint, Setpoint
+from vfc.control.setpoint import AttitudeSetpoint, RateSetpoint, Setpoint
 from vfc.numeric import wrap_pi
 from vfc.plant.state import EULER, PITCH, RATE, ROLL, ROTORS, VEL, VX, W1, YAW, P, X
 
@@ -52,6 +53,7 @@ class PIDGains:
     rotor_tau: float
     rotor_k: float  # 1 - exp(-dt / rotor_tau) at the configured tick
     dt: float
+    rate: RateGains  # the same rate gains, as update_rates' rate law takes them
 
     @classmethod
     def from_config(cls, cfg: Config) -> PIDGains:
@@ -80,6 +82,7 @@ class PIDGains:
             ctl.rotor_filter_tau,
             1.0 - math.exp(-cfg.sim.dt / ctl.rotor_filter_tau),
             cfg.sim.dt,
+            RateGains.from_config(cfg),
         )
 
 
@@ -156,14 +159,36 @@ class PIDCascade:
         for i in range(3):
             rs = _clip(g.att_p[i] * err[i], g.rate_max)
             r = x[P + i]
-            er = rs - r
-            dr = (r - self.rate_prev[i]) / dt
-            alpha[i] = g.rate_p[i] * er + self.rate_i[i] - g.rate_d[i] * dr
-            self.rate_i[i] = _clip(self.rate_i[i] + g.rate_i[i] * er * dt, g.rate_i_max)
-        self.rate_prev = x[RATE]
+            ri, rp, rd = g.rate_i[i], g.rate_p[i], g.rate_d[i]
+            alpha[i], self.rate_i[i] = rate_axis(
+                rs - r, (r - self.rate_prev[i]) / dt, self.rate_i[i], rp, ri, rd, g.rate_i_max, dt
+            )
         jx, jy, jz = g.inertia
         tau_a = (jx * alpha[0], jy * alpha[1], jz * alpha[2])
-        # The same allocation and rotor-speed loop as the NFTSM cascade.
+        return self.drive(x, thrust, tau_a, (roll_d, pitch_d, yaw_d), dt)
+
+    def update_rates(
+        self, x: tuple[float, ...], rsp: RateSetpoint, dt: float
+    ) -> tuple[float, float, float, float]:
+        """One tick of the body-rate law (vfc.control.rate, the rate PID of inner without the attitude P)
+        toward body rates and a collective thrust, then the allocation and rotor loop."""
+        tau_a, integ = rate_law(rsp.rate_body_rads, x[RATE], self.rate_prev, self.rate_i, self.gains.rate, dt)
+        self.rate_i = list(integ)
+        e = x[EULER]
+        return self.drive(x, rsp.thrust_n, tau_a, (e[0], e[1], e[2]), dt)
+
+    def drive(
+        self,
+        x: tuple[float, ...],
+        thrust: float,
+        tau_a: tuple[float, float, float],
+        euler_d: tuple[float, float, float],
+        dt: float,
+    ) -> tuple[float, float, float, float]:
+        """The same allocation and rotor-speed loop as the NFTSM cascade, toward (T, tau_a); euler_d is
+        reported as the attitude asked."""
+        g = self.gains
+        self.rate_prev = x[RATE]
         alloc = allocate_clip if g.clip else allocate
         w_d = alloc(thrust, tau_a[0], tau_a[1], tau_a[2], g.alloc)
         k = g.rotor_k if dt == g.dt else 1.0 - math.exp(-dt / g.rotor_tau)
@@ -176,7 +201,7 @@ class PIDCascade:
             tau[i], integ[i], z[i] = rotor_law(x[W1 + i], wf[i], d, integ[i], z[i], g.rot, dt)
         self.w_f, self.integ, self.z = tuple(wf), tuple(integ), tuple(z)
         self.thrust = thrust
-        self.euler_d = (roll_d, pitch_d, yaw_d)
+        self.euler_d = euler_d
         self.torque_d = tau_a
         self.w_d = w_d
         self.tau_cmd = (tau[0], tau[1], tau[2], tau[3])

@@ -1,5 +1,6 @@
 """What the controller is asked to follow (world ENU, body FLU, SI): a position with its feed-forward
-(the position loop), or an attitude with a collective thrust (the loops below it)."""
+(the position loop), an attitude with a collective thrust (the loops below it), or body rates with a
+collective thrust (the rate law of vfc.control.rate, then allocation and rotor loop)."""
 
 from __future__ import annotations
 
@@ -39,4 +40,13 @@ class AttitudeSetpoint:
     SET_ATTITUDE_TARGET): the controller's `update_attitude` follows it."""
 
     euler_rad: tuple[float, float, float]  # (phi_d, theta_d, psi_d): roll, pitch about FLU, yaw ENU, rad
+    thrust_n: float  # T, the collective thrust, N
+
+
+@dataclass(frozen=True, slots=True)
+class RateSetpoint:
+    """Body rates and collective thrust asked directly (SET_ATTITUDE_TARGET with the attitude ignored):
+    the controller's `update_rates` follows it with the rate law of vfc.control.rate."""
+
+    rate_body_rads: tuple[float, float, float]  # (p, q, r) asked about body FLU, rad/s
     thrust_n: float  # T, the collective thrust, N

@@ -16,9 +16,9 @@ from typing import Any
 
 from vfc.config import Config
 from vfc.errors import VfcError
-from vfc.flight_types import OffboardTarget, Severity
+from vfc.flight_types import AttitudeTarget, OffboardTarget, Severity
 from vfc.mavlink import commands, offboard, pymav
-from vfc.mavlink.convert import Geo
+from vfc.mavlink.convert import Geo, thrust_max_n
 from vfc.mavlink.links import Channel, open_link
 from vfc.mavlink.missions import MissionService
 from vfc.mavlink.params import ParamService
@@ -86,6 +86,7 @@ class Autopilot:
             "MISSION_SET_CURRENT": self.missions.set_current,
             "SET_POSITION_TARGET_LOCAL_NED": self._setpoint_local,
             "SET_POSITION_TARGET_GLOBAL_INT": self._setpoint_global,
+            "SET_ATTITUDE_TARGET": self._attitude_target,
             "TIMESYNC": self._timesync,
             "PING": self._ping,
             "FILE_TRANSFER_PROTOCOL": self._ftp,
@@ -251,7 +252,13 @@ class Autopilot:
     def _setpoint_global(self, ch: Channel, m: Message) -> None:
         self._setpoint(offboard.decode_global(m, self.geo))
 
-    def _setpoint(self, target: OffboardTarget | str) -> None:
+    def _attitude_target(self, ch: Channel, m: Message) -> None:
+        p = self.vehicle.plant.params
+        target = offboard.decode_attitude(m, thrust_max_n(p.b, p.km, p.cv, p.tau_h))
+        if target is not None:  # None: neither attitude nor body rates asked (PX4 ignores it too)
+            self._setpoint(target)
+
+    def _setpoint(self, target: OffboardTarget | AttitudeTarget | str) -> None:
         if isinstance(target, str):
             self.statustext(Severity.WARNING, f"Setpoint ignored: {target}", throttle_s=1.0)
             return

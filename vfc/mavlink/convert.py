@@ -12,6 +12,7 @@ import math
 import struct
 from typing import NamedTuple
 
+from vfc.control.allocation import max_rotor_speed
 from vfc.flight_types import Landed, Mode
 from vfc.numeric import wrap_pi
 
@@ -133,6 +134,29 @@ def euler_ned(roll: float, pitch: float, yaw_enu: float) -> tuple[float, float, 
     if abs(p) > 0.5 * math.pi:  # (r, p, y) and (r + pi, pi - p, y + pi) are one attitude
         r, p, y = wrap_pi(r + math.pi), math.copysign(math.pi, p) - p, wrap_pi(y + math.pi)
     return r, p, y
+
+
+def euler_enu(roll_frd: float, pitch_frd: float, yaw_ned: float) -> tuple[float, float, float]:
+    """ZYX Euler angles of body FRD in NED as those of body FLU in ENU (roll, pitch, yaw): euler_ned back."""
+    return roll_frd, -pitch_frd, yaw_ned_to_enu(yaw_ned)
+
+
+def quat_to_euler(q: tuple[float, float, float, float]) -> tuple[float, float, float]:
+    """ZYX Euler angles (roll, pitch, yaw) of a unit (w, x, y, z) quaternion, in its own frames (FRD/NED)."""
+    w, x, y, z = q
+    s = max(-1.0, min(1.0, 2.0 * (w * y - z * x)))
+    return (
+        math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y)),
+        math.asin(s),
+        math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)),
+    )
+
+
+def thrust_max_n(b: float, km: float, cv: float, tau_h: float) -> float:
+    """The collective thrust a normalized thrust of 1 means (ATTITUDE_TARGET, SET_ATTITUDE_TARGET, VFR_HUD
+    throttle), N: four rotors at the fastest speed the motor torque bound tau_h holds, 4 b w_max^2."""
+    w_max = max_rotor_speed(km, cv, tau_h) if km > 0 else 1.0
+    return 4.0 * b * w_max * w_max
 
 
 def quaternion(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:

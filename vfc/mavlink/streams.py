@@ -16,10 +16,17 @@ from dataclasses import dataclass
 from types import ModuleType
 from typing import Any
 
-from vfc.control.allocation import max_rotor_speed
 from vfc.errors import VfcError
 from vfc.flight_types import Mode
-from vfc.mavlink.convert import LANDED_STATE, Geo, euler_ned, px4_custom_mode, quaternion, yaw_enu_to_ned
+from vfc.mavlink.convert import (
+    LANDED_STATE,
+    Geo,
+    euler_ned,
+    px4_custom_mode,
+    quaternion,
+    thrust_max_n,
+    yaw_enu_to_ned,
+)
 from vfc.mavlink.mode_messages import CURRENT_MODE_ID, ModeMessages
 from vfc.vehicle import Vehicle, VehicleStatus
 
@@ -120,9 +127,7 @@ class Telemetry:
         self.available_modes = self.modes.available  # AVAILABLE_MODES: one message per mode
         self.default_hz: dict[int, float] = dict(DEFAULT_HZ)  # the streams sent without being asked
         p = vehicle.plant.params
-        # Rotor speed at the torque bound; the throttle is thrust over its maximum.
-        w_max = max_rotor_speed(p.km, p.cv, p.tau_h) if p.km > 0 else 1.0
-        self._thrust_max = 4.0 * p.b * w_max * w_max
+        self._thrust_max = thrust_max_n(p.b, p.km, p.cv, p.tau_h)  # the throttle is thrust over it
 
         for stream in streams:
             self.register(stream)

@@ -10,8 +10,18 @@ from typing import TYPE_CHECKING
 from vfc.config import Config
 from vfc.control.controller import Controller
 from vfc.control.reference import Limits
-from vfc.control.setpoint import AttitudeSetpoint, Setpoint
-from vfc.flight_types import Landed, MissionItem, Mode, Motors, OffboardTarget, Reply, Result, Severity
+from vfc.control.setpoint import AttitudeSetpoint, RateSetpoint, Setpoint
+from vfc.flight_types import (
+    AttitudeTarget,
+    Landed,
+    MissionItem,
+    Mode,
+    Motors,
+    OffboardTarget,
+    Reply,
+    Result,
+    Severity,
+)
 from vfc.plant.dynamics import Plant
 
 if TYPE_CHECKING:
@@ -48,7 +58,8 @@ class VehicleBase:
     mission_index: int
     speed_mps: float
     sp: Setpoint
-    att_sp: AttitudeSetpoint | None  # when set, the controller follows it instead of sp (update_attitude)
+    # When set, the controller follows it instead of sp (update_attitude, or update_rates for body rates).
+    att_sp: AttitudeSetpoint | RateSetpoint | None
     gps_failed: bool
     crashed_at: float | None
     on_config: Callable[[Config], None] | None
@@ -77,7 +88,7 @@ class VehicleBase:
     _schedule: Schedule
     _scenario: bool
     # Offboard.
-    _ob: OffboardTarget | None
+    _ob: OffboardTarget | AttitudeTarget | None
     _ob_t: float
     _ob_since: float
     _ob_vel: list[float]
@@ -152,6 +163,9 @@ class VehicleBase:
         raise NotImplementedError
 
     def _offboard_sp(self, dtn: float) -> None:
+        raise NotImplementedError
+
+    def _offboard_attitude(self, ob: AttitudeTarget) -> None:
         raise NotImplementedError
 
     def _mission_step(self, t: float, x: tuple[float, ...]) -> None:

@@ -21,8 +21,8 @@ from vfc import fence
 from vfc.config import Config
 from vfc.control.factory import make_controller
 from vfc.control.reference import NAV_DIVIDER
-from vfc.control.setpoint import AttitudeSetpoint, Setpoint
-from vfc.flight_types import Landed, MissionItem, Mode, Motors, OffboardTarget, Severity
+from vfc.control.setpoint import AttitudeSetpoint, RateSetpoint, Setpoint
+from vfc.flight_types import AttitudeTarget, Landed, MissionItem, Mode, Motors, OffboardTarget, Severity
 from vfc.plant.dynamics import Plant, PlantParams
 from vfc.plant.state import YAW, State, X, Y, Z
 from vfc.vehicle.disturbances import Disturbances, Schedule
@@ -66,7 +66,7 @@ class Vehicle(Parameters, Modes, Navigator, Missions, Offboard, LandDetector, Di
         self.speed_mps = cfg.flight.cruise_speed
         x = self.plant.x
         self.sp = Setpoint((x[X], x[Y], x[Z]), x[YAW])
-        self.att_sp: AttitudeSetpoint | None = None  # set by a mode that flies an attitude (else None)
+        self.att_sp: AttitudeSetpoint | RateSetpoint | None = None  # set by a mode that flies one
         self._ref = [x[X], x[Y], x[Z]]
         self._ref_vel = [0.0, 0.0, 0.0]
         self._ref_acc = (0.0, 0.0, 0.0)  # the reference's acceleration, m/s^2 (for the jerk limit)
@@ -80,7 +80,7 @@ class Vehicle(Parameters, Modes, Navigator, Missions, Offboard, LandDetector, Di
         self._gps_failsafe = False
         self._schedule = Schedule()
         self._scenario = False
-        self._ob: OffboardTarget | None = None
+        self._ob: OffboardTarget | AttitudeTarget | None = None
         self._ob_t = -math.inf  # time of the last offboard setpoint
         self._ob_since = math.inf  # start of the current unbroken stream
         self._ob_vel = [0.0, 0.0, 0.0]  # integrated reference velocity (acceleration-only setpoints)
@@ -120,7 +120,9 @@ class Vehicle(Parameters, Modes, Navigator, Missions, Offboard, LandDetector, Di
         m = self.motors
         if m is Motors.FLY:
             att = self.att_sp
-            if att is not None:  # a mode that asks an attitude and thrust (no position loop)
+            if isinstance(att, RateSetpoint):  # body rates and thrust (offboard): the rate law
+                tau = self.ctrl.update_rates(self.plant.x, att, dt)
+            elif att is not None:  # a mode that asks an attitude and thrust (no position loop)
                 tau = self.ctrl.update_attitude(self.plant.x, att, dt)
             else:
                 sp = self.sp

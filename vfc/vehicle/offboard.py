@@ -1,19 +1,24 @@
 """OFFBOARD: setpoint checks and freshness (COM_OF_LOSS_T), and the reference each setpoint becomes —
-shaped (NAV_SP_SHAPE: the pure law of vfc.control.reference) or raw (the paper's step)."""
+shaped (NAV_SP_SHAPE: the pure law of vfc.control.reference) or raw (the paper's step); an attitude or
+body-rate target (SET_ATTITUDE_TARGET) becomes the controller's att_sp, the position loop skipped."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 from vfc.control.reference import approach, clamp_motion, ramp_velocity
-from vfc.control.setpoint import Setpoint
+from vfc.control.setpoint import AttitudeSetpoint, RateSetpoint, Setpoint
 from vfc.flight_types import (
     ACCEPTED,
     MAX_ACC_MPS2,
+    MAX_BODY_RATE_RADS,
     MAX_POS_M,
+    MAX_THRUST_N,
     MAX_VEL_MPS,
     MAX_YAW_RAD,
     MAX_YAW_RATE_RADS,
+    AttitudeTarget,
     Landed,
     Mode,
     Motors,
@@ -22,7 +27,7 @@ from vfc.flight_types import (
     Severity,
 )
 from vfc.numeric import finite, wrap_pi
-from vfc.plant.state import VX, VY, VZ, X, Y, Z
+from vfc.plant.state import RATE, VX, VY, VZ, YAW, X, Y, Z
 from vfc.scenario import Scenario
 from vfc.vehicle.base import Vec3, VehicleBase, deny
 from vfc.vehicle.disturbances import Pulse
@@ -40,8 +45,10 @@ NOTICE_EVERY_S = 1.0  # a repeated refusal is told at most this often
 _ZERO: Vec3 = (0.0, 0.0, 0.0)
 
 
-def _refusal(sp: OffboardTarget) -> str:
+def _refusal(sp: OffboardTarget | AttitudeTarget) -> str:
     """Why a setpoint is ignored whole ("" when it is not): non-finite or out-of-range fields."""
+    if isinstance(sp, AttitudeTarget):
+        return _attitude_refusal(sp)
     vals: list[float] = []
     for v in (sp.pos_enu_m, sp.vel_enu_mps, sp.acc_enu_mps2):
         if v is not None:
@@ -62,13 +69,42 @@ def _refusal(sp: OffboardTarget) -> str:
     return ""
 
 
+def _attitude_refusal(sp: AttitudeTarget) -> str:
+    """_refusal of an attitude or body-rate target."""
+    rates = [r for r in sp.rate_body_rads or () if r is not None]
+    if not finite(sp.thrust_n, *(sp.euler_rad or ()), *rates):
+        return "Setpoint ignored: non-finite field"
+    if (sp.euler_rad is None) == (sp.rate_body_rads is None):
+        return "Setpoint ignored: neither attitude nor body rates"
+    if (
+        not 0.0 <= sp.thrust_n <= MAX_THRUST_N
+        or max(map(abs, sp.euler_rad or (0.0,))) > MAX_YAW_RAD
+        or max(map(abs, rates or [0.0])) > MAX_BODY_RATE_RADS
+    ):
+        return "Setpoint ignored: field out of range"
+    return ""
+
+
+def _kind(ob: OffboardTarget | AttitudeTarget | None) -> str:
+    """What a target drives: the attitude loop, the position loop with a position, or without one."""
+    if isinstance(ob, AttitudeTarget):
+        return "attitude"
+    return "position" if ob is not None and ob.pos_enu_m is not None else "motion"
+
+
 class Offboard(VehicleBase):
     """Offboard setpoints taken, and followed in OFFBOARD mode."""
 
-    def offboard_setpoint(self, sp: OffboardTarget) -> Reply:
-        """Take an offboard setpoint; ignored whole if a field is non-finite, absurd or outside the fence."""
+    def offboard_setpoint(self, sp: OffboardTarget | AttitudeTarget) -> Reply:
+        """Take an offboard setpoint; ignored whole if a field is non-finite, absurd or outside the fence.
+        A body rate left out is the one measured now (PX4's rate controller latches it so)."""
         text = _refusal(sp)
-        if not text and sp.pos_enu_m is not None and not self._inside(sp.pos_enu_m):
+        if isinstance(sp, AttitudeTarget):
+            if sp.rate_body_rads is not None and None in sp.rate_body_rads:
+                now = self.plant.x[RATE]
+                rates = tuple(now[i] if r is None else r for i, r in enumerate(sp.rate_body_rads))
+                sp = dataclasses.replace(sp, rate_body_rads=rates)  # type: ignore[arg-type]
+        elif not text and sp.pos_enu_m is not None and not self._inside(sp.pos_enu_m):
             text = OUTSIDE_FENCE
         if text:
             self._notice(Severity.WARNING, text, throttle_s=NOTICE_EVERY_S)
@@ -80,11 +116,7 @@ class Offboard(VehicleBase):
         self._ob_fresh = True
         if self._scenario:
             self._scenario = False  # a client took over from the config's scenario
-        if (
-            self.mode is Mode.OFFBOARD
-            and self._ob is not None
-            and (sp.pos_enu_m is None) != (self._ob.pos_enu_m is None)
-        ):
+        if self.mode is Mode.OFFBOARD and self._ob is not None and _kind(sp) != _kind(self._ob):
             x = self.plant.x
             self._ref = [x[X], x[Y], x[Z]]
             self._ref_vel = [0.0, 0.0, 0.0]
@@ -101,9 +133,24 @@ class Offboard(VehicleBase):
             and t - self._ob_since >= OFFBOARD_WARMUP_S - EPS
         )
 
+    def _offboard_attitude(self, ob: AttitudeTarget) -> None:
+        """An attitude target as the controller's att_sp, roll and pitch each within POS_TILT_MAX (the
+        paper's Euler-angle attitude loop is singular at 90 degrees of pitch; PX4 flies any attitude), or a
+        body-rate target as a RateSetpoint; sp holds the vehicle where it is for a later position setpoint."""
+        if ob.euler_rad is not None:
+            lim = self.cfg.position.tilt_max
+            roll, pitch, yaw = ob.euler_rad
+            roll, pitch = max(-lim, min(lim, roll)), max(-lim, min(lim, pitch))
+            self.att_sp = AttitudeSetpoint((roll, pitch, yaw), ob.thrust_n)
+        elif ob.rate_body_rads is not None:
+            p, q, r = ob.rate_body_rads
+            self.att_sp = RateSetpoint((p or 0.0, q or 0.0, r or 0.0), ob.thrust_n)
+        x = self.plant.x
+        self.sp = Setpoint((x[X], x[Y], x[Z]), x[YAW])
+
     def _offboard_sp(self, dtn: float) -> None:
         ob = self._ob
-        if ob is None:
+        if ob is None or isinstance(ob, AttitudeTarget):
             return
         if self._scenario and not self.cfg.scenario.shape:
             return  # the paper's raw step, set once by fly_scenario
