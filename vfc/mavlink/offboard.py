@@ -114,16 +114,19 @@ def decode_attitude(msg: Any, thrust_max_n: float) -> AttitudeTarget | str | Non
 
     The attitude (bit 0x80 clear) wins over the body rates (roll and pitch rate bits clear; a yaw rate
     bit set leaves that axis to the vehicle); the thrust is `thrust` (0..1, collective along body z), or
-    with THRUST_BODY_SET and an attitude -thrust_body[2] (FRD z; x and y a quadrotor cannot make), or 0
-    with THROTTLE_IGNORE (PX4 leaves thrust_body zero). A negative thrust (reversible vehicles) is 0
-    here; beyond [-1, 1] it is refused. With an attitude, body_yaw_rate is not used (PX4: a yaw
-    feed-forward)."""
+    with THRUST_BODY_SET and an attitude -thrust_body[2] (FRD z; x and y a quadrotor cannot make; refused
+    when the dialect does not carry the field), or 0 with THROTTLE_IGNORE (PX4 leaves thrust_body zero).
+    A negative thrust (reversible vehicles) is 0 here; beyond [-1, 1] it is refused. With an attitude,
+    body_yaw_rate is not used (PX4: a yaw feed-forward). Body rates FRD -> FLU: (p, -q, -r)."""
     mask = msg.type_mask
     use_att = not mask & ATTITUDE
     if not use_att and mask & (ROLL_RATE | PITCH_RATE):
         return None
     if use_att and mask & THRUST_BODY:
-        thrust = -float(getattr(msg, "thrust_body", (0.0, 0.0, 0.0))[2])
+        body = getattr(msg, "thrust_body", None)  # a MAVLink 2 extension pymavlink 2.4's dialect lacks
+        if body is None:
+            return f"type_mask {mask:#04x}: THRUST_BODY_SET, and this dialect has no thrust_body"
+        thrust = -float(body[2])
     else:
         thrust = 0.0 if mask & THROTTLE else float(msg.thrust)
     if not math.isfinite(thrust) or abs(thrust) > 1.0:
@@ -137,6 +140,4 @@ def decode_attitude(msg: Any, thrust_max_n: float) -> AttitudeTarget | str | Non
         w, x, y, z = (c / norm for c in q)
         return AttitudeTarget(thrust_n, euler_rad=euler_enu(*quat_to_euler((w, x, y, z))))
     p, q_, r = float(msg.body_roll_rate), float(msg.body_pitch_rate), float(msg.body_yaw_rate)
-    return AttitudeTarget(
-        thrust_n, rate_body_rads=(p, -q_, None if mask & YAW_RATE_BODY else -r)
-    )  # FRD -> FLU
+    return AttitudeTarget(thrust_n, rate_body_rads=(p, -q_, None if mask & YAW_RATE_BODY else -r))
