@@ -123,10 +123,10 @@ def table(rows: list[Response]) -> str:
 def write_doc(text: str, doc: Path = DOC) -> None:
     """Replace the block between the study:inner-steps markers of doc with text."""
     src = doc.read_text()
-    pat = re.compile(r"(<!-- study:inner-steps -->\n).*?(\n<!-- /study:inner-steps -->)", re.S)
+    pat = re.compile(r"(<!-- study:inner-steps -->\n)(?:.*?\n)?(<!-- /study:inner-steps -->)", re.S)
     if not pat.search(src):
         raise SystemExit(f"error: {doc}: no <!-- study:inner-steps --> block")
-    doc.write_text(pat.sub(lambda m: m.group(1) + text + m.group(2), src))
+    doc.write_text(pat.sub(lambda m: m.group(1) + text + "\n" + m.group(2), src))
 
 
 def main(argv: list[str] | None = None) -> int:
