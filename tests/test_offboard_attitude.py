@@ -88,13 +88,15 @@ def _samples(msgs: list[Any], field: str, t0: float, t1: float) -> list[tuple[fl
     return [(m.time_boot_ms / 1000.0, getattr(m, field)) for m in msgs if t0 <= m.time_boot_ms / 1000.0 < t1]
 
 
-def test_attitude_step_settles_within_the_attitude_loops_settling_time():
+@pytest.mark.parametrize("controller", ["nftsm", "pid"])
+def test_attitude_step_settles_within_the_attitude_loops_settling_time(controller):
     """A 0.3 rad roll step as a SET_ATTITUDE_TARGET quaternion (MAVSDK's mask): from the loop's settling
     time measured on the same controller (ground.study.inner_steps, the 2 % band of vfc.metrics) plus the
     link and navigator latency on, every ATTITUDE roll is within the band for 1 s."""
-    loop = step_response(CFG, "attitude", ATTITUDE_STEP_RAD)
+    cfg = config.with_value(CFG, "CTL_CONTROLLER", controller)
+    loop = step_response(cfg, "attitude", ATTITUDE_STEP_RAD)
     assert loop.settling_s is not None and loop.settling_s > 0.0
-    with LiveSim(CFG) as sim:
+    with LiveSim(cfg) as sim:
         yaw, _ = _hover_in_offboard(sim)
         thrust = _hover_thrust(sim, ATTITUDE_STEP_RAD)
         sim.clear()
@@ -114,13 +116,15 @@ def test_attitude_step_settles_within_the_attitude_loops_settling_time():
         assert sim.vehicle.nonfinite_ticks == 0 and sim.vehicle.crashed_at is None
 
 
-def test_body_rates_step_and_frames():
+@pytest.mark.parametrize("controller", ["nftsm", "pid"])
+def test_body_rates_step_and_frames(controller):
     """pymavlink body rates (MAVSDK's mask 0x80): a 1 rad/s roll-rate step settles within the rate law's
     settling time; then FRD pitch and yaw rates come back as sent in ATTITUDE (FRD) and a zero rate holds
     the attitude reached."""
-    law = step_response(CFG, "rate", RATE_STEP_RADS)
+    cfg = config.with_value(CFG, "CTL_CONTROLLER", controller)
+    law = step_response(cfg, "rate", RATE_STEP_RADS)
     assert law.settling_s is not None
-    with LiveSim(CFG) as sim:
+    with LiveSim(cfg) as sim:
         _hover_in_offboard(sim)
         thrust = _hover_thrust(sim)
         sim.clear()
@@ -159,6 +163,32 @@ def test_rates_with_the_yaw_rate_ignored_keep_the_rate_it_had():
         _rates(sim, 0.0, 0.0, 5.0, thrust, mask=MASK_RATES | 0x04)  # 5 rad/s, but ignored
         sim.run(0.5)
         assert sim.vehicle.plant.x[11] == pytest.approx(r0, abs=0.01)
+
+
+def test_thrust_lifts_off_from_the_ground_and_a_low_thrust_lands():
+    """Armed in OFFBOARD on attitude setpoints (as MAVSDK's example: thrust 0 first), the motors idle;
+    a thrust above LNDMC_LOW_T_THR of the hover thrust lifts off, a low one brings the vehicle down to a
+    touchdown, idle again, and COM_DISARM_LAND disarms it."""
+    with LiveSim(CFG) as sim:
+        yaw = yaw_enu_to_ned(sim.vehicle.plant.x[8])
+        sim.run(0.5, lambda: _attitude(sim, 0.0, 0.0, yaw, 0.0))
+        assert _offboard(sim).result == ACCEPTED
+        assert sim.command(400, 1).result == ACCEPTED
+        sim.run(1.0, lambda: _attitude(sim, 0.0, 0.0, yaw, 0.0))
+        assert sim.vehicle.motors.name == "IDLE" and sim.vehicle.plant.x[2] < 0.01
+        climb = 1.3 * _hover_thrust(sim)
+        sim.until(lambda: sim.vehicle.plant.x[2] > 2.0, 5.0, lambda: _attitude(sim, 0.0, 0.0, yaw, climb))
+        assert sim.vehicle.motors.name == "FLY" and sim.vehicle.landed.name == "IN_AIR"
+        down = 0.2 * _hover_thrust(sim)  # below the low-thrust threshold: falls, lands, touches down
+        sim.until(
+            lambda: sim.vehicle.landed.name == "ON_GROUND", 10.0, lambda: _attitude(sim, 0, 0, yaw, down)
+        )
+        assert sim.vehicle.motors.name == "IDLE" and sim.vehicle.crashed_at is None
+        sim.until(
+            lambda: not sim.vehicle.armed,
+            CFG.flight.disarm_land + 1.0,
+            lambda: _attitude(sim, 0, 0, yaw, down),
+        )
 
 
 def test_offboard_loss_with_attitude_setpoints_fails_safe():
