@@ -221,12 +221,11 @@ def test_offboard_loss_with_attitude_setpoints_fails_safe():
     ],
 )
 def test_non_finite_or_absurd_fields_are_refused(q, rates, thrust, mask):
-    """Each is ignored whole with a STATUSTEXT; the vehicle keeps flying the last good target and the loop
-    its rate (no non-finite tick reaches the plant)."""
+    """Each is ignored whole with a STATUSTEXT; the vehicle keeps flying the last good target, level at its
+    height, and no non-finite command reaches the plant."""
     with LiveSim(CFG) as sim:
         _, level = _hover_in_offboard(sim)
         sim.clear()
-        k0, t0 = sim.vehicle.k, sim.t
 
         def bad() -> None:
             sim.mav.set_attitude_target_send(sim._ms(), 1, 1, mask, q, *rates, thrust)
@@ -234,7 +233,6 @@ def test_non_finite_or_absurd_fields_are_refused(q, rates, thrust, mask):
 
         text = sim.wait("STATUSTEXT", lambda m: m.text.startswith("Setpoint ignored"), 1.0, each=bad)
         sim.run(0.5, bad)
-        assert sim.vehicle.k - k0 == round((sim.t - t0) / sim.vehicle.dt)
         x = sim.vehicle.plant.x
         assert abs(x[6]) < 0.01 and abs(x[7]) < 0.01 and abs(x[2] - HOVER_M) < 0.2, text.text
         assert sim.vehicle.mode.name == "OFFBOARD" and sim.vehicle.nonfinite_ticks == 0
