@@ -62,10 +62,11 @@ def test_one_px4_mode_table_for_vfc_and_ground():
     assert gmav.PX4_MODES is convert.PX4_MODES
     for name in convert.PX4_MODES:
         assert gmav.mode_name(gmav.custom_mode(name)) == name
-    for mode in Mode:  # what vfc sends is what ground reads, and back
+    for mode in Mode:  # what vfc sends is what ground reads, and back (DO_SET_MODE never selects ORBIT)
         word = convert.px4_custom_mode(mode)
         assert gmav.mode_name(word) == mode.name
-        assert convert.mode_from_px4((word >> 16) & 0xFF, (word >> 24) & 0xFF) is mode
+        back = convert.mode_from_px4((word >> 16) & 0xFF, (word >> 24) & 0xFF)
+        assert (back is mode) is (mode not in convert.COMMAND_ONLY)
     assert convert.mode_from_px4(*convert.PX4_MODES["POSCTL"]) is None  # a PX4 mode vfc does not fly
 
 

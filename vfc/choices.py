@@ -60,3 +60,14 @@ class FenceAction(enum.StrEnum):
     RTL = "rtl"
     TERMINATE = "terminate"
     LAND = "land"
+
+
+class OrbitYaw(enum.StrEnum):
+    """flight.orbit_yaw (MC_ORBIT_YAW_MOD) and MAV_CMD_DO_ORBIT param3: MAVLink's ORBIT_YAW_BEHAVIOUR, in
+    its order (the index is the wire value)."""
+
+    CENTER = "center"  # front to the circle's centre
+    INITIAL = "initial"  # hold the heading the orbit was commanded with
+    UNCONTROLLED = "uncontrolled"  # no yaw setpoint
+    TANGENT = "tangent"  # front along the circle
+    RC = "rc"  # the yaw stick (without one: held)

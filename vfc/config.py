@@ -24,6 +24,7 @@ from vfc.choices import (
     LambdaForm,
     LinkLossAction,
     OffboardLossAction,
+    OrbitYaw,
 )
 from vfc.errors import ConfigError
 
@@ -341,6 +342,14 @@ class FlightConfig:
     rtl_alt: float = _p(
         3.0, 0.5, 500.0, "m", "return-to-launch height above home (PX4: 60; docs/px4-behaviour.md)",
         param="RTL_RETURN_ALT",
+    )
+    orbit_rad_max: float = _p(
+        1000.0, 1.0, 10000.0, "m", "largest radius MAV_CMD_DO_ORBIT accepts", param="MC_ORBIT_RAD_MAX"
+    )
+    orbit_yaw: OrbitYaw = _p(
+        OrbitYaw.CENTER, None, None, "",
+        "orbit yaw when DO_ORBIT asks ORBIT_YAW_BEHAVIOUR_UNCHANGED before orbiting",
+        choices=OrbitYaw, param="MC_ORBIT_YAW_MOD",
     )
     failure_inject: bool = _p(
         False, None, None, "", "MAV_CMD_INJECT_FAILURE accepted only when true (as PX4)",

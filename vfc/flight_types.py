@@ -25,6 +25,7 @@ class Mode(enum.Enum):
     RTL = "rtl"
     LAND = "land"
     OFFBOARD = "offboard"
+    ORBIT = "orbit"
 
 
 class Landed(enum.Enum):

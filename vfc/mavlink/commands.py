@@ -20,13 +20,22 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from vfc.choices import OrbitYaw
 from vfc.flight_types import Mode, Reply, Result, Severity
 from vfc.mavlink.convert import flu_frd, mode_from_px4, vec_ned_to_enu, yaw_ned_to_enu
 from vfc.mavlink.links import Channel
-from vfc.mavlink.mav_cmd import FAILURE_UNIT_GPS, FAILURE_UNIT_MOTOR, FORCE_ARM, FORCE_DISARM, MavCmd
+from vfc.mavlink.mav_cmd import (
+    FAILURE_UNIT_GPS,
+    FAILURE_UNIT_MOTOR,
+    FORCE_ARM,
+    FORCE_DISARM,
+    ORBIT_YAW_UNCHANGED,
+    MavCmd,
+)
 from vfc.mavlink.mode_messages import AVAILABLE_MODES_ID
 from vfc.mavlink.ports import Message, Ports
 from vfc.numeric import finite
+from vfc.vehicle.flight_modes.orbit import OrbitRequest, orbit
 
 # An accepted command repeated by its sender within this (sim) time of its last copy is a resend.
 DEDUP_S = 0.75
@@ -139,6 +148,30 @@ def _reposition(ap: Ports, ch: Channel, cmd: Cmd) -> Reply:
     return ap.vehicle.reposition(xy, _alt_local(ap, cmd, p[6]), yaw)
 
 
+def _orbit(ap: Ports, ch: Channel, cmd: Cmd) -> Reply:
+    """DO_ORBIT, as PX4's FlightTaskOrbit reads it: param1 radius (sign: direction), param2 speed, param3
+    ORBIT_YAW_BEHAVIOUR, params 5-7 the centre (lat, lon, altitude AMSL whatever the frame: PX4 takes
+    param7 as AMSL); NaN keeps the current (or a fresh orbit's) value. param4 (orbits) PX4 ignores."""
+    p = cmd.p
+    if any(math.isinf(v) for v in p):
+        return Reply(Result.DENIED, "Orbit denied: infinite parameter")
+    yaw_code = round(p[2]) if math.isfinite(p[2]) else None
+    yaws = list(OrbitYaw)
+    req = OrbitRequest(
+        radius_m=p[0] if math.isfinite(p[0]) else None,
+        speed_mps=p[1] if math.isfinite(p[1]) else None,
+        yaw=None
+        if yaw_code is None or yaw_code == ORBIT_YAW_UNCHANGED
+        else (
+            yaws[yaw_code] if 0 <= yaw_code < len(yaws) else OrbitYaw.CENTER  # PX4's default branch
+        ),
+        yaw_unchanged=yaw_code == ORBIT_YAW_UNCHANGED,
+        center_xy_enu_m=ap.geo().to_local(p[4], p[5]) if finite(p[4], p[5]) else None,
+        z_m=p[6] - ap.geo().alt0 if math.isfinite(p[6]) else None,
+    )
+    return orbit(ap.vehicle, req)
+
+
 @_nan_denied(2)
 def _change_speed(ap: Ports, ch: Channel, cmd: Cmd) -> Reply:
     if cmd.p[1] < 0.0:
@@ -241,6 +274,7 @@ HANDLERS: dict[int, Handler] = {
     MavCmd.NAV_RETURN_TO_LAUNCH: _rtl,
     MavCmd.DO_SET_MODE: _set_mode,
     MavCmd.DO_REPOSITION: _reposition,
+    MavCmd.DO_ORBIT: _orbit,
     MavCmd.DO_CHANGE_SPEED: _change_speed,
     MavCmd.MISSION_START: _mission_start,
     MavCmd.GET_HOME_POSITION: _get_home,

@@ -22,6 +22,7 @@ HALF_PI = 0.5 * math.pi
 # one table of them: vfc flies the AUTO ones and OFFBOARD, `ground` names any PX4's (manual ones too).
 PX4_MAIN_AUTO = 4
 PX4_MAIN_OFFBOARD = 6
+PX4_MAIN_POSCTL = 3
 PX4_MODES: dict[str, tuple[int, int]] = {
     "MANUAL": (1, 0),
     "ALTCTL": (2, 0),
@@ -32,9 +33,11 @@ PX4_MODES: dict[str, tuple[int, int]] = {
     "MISSION": (PX4_MAIN_AUTO, 4),
     "RTL": (PX4_MAIN_AUTO, 5),
     "LAND": (PX4_MAIN_AUTO, 6),
+    "ORBIT": (PX4_MAIN_POSCTL, 1),
 }
 # Current MAVLink MAV_STANDARD_MODE (pymavlink 2.4.50's copy predates RETURN_HOME and is off by one).
 STD_NON_STANDARD, STD_RETURN_HOME, STD_MISSION, STD_LAND, STD_TAKEOFF = 0, 5, 7, 8, 9
+STD_ORBIT = 2
 
 
 class ModeEntry(NamedTuple):
@@ -56,9 +59,15 @@ VFC_MODES: tuple[ModeEntry, ...] = (
     ModeEntry(Mode.OFFBOARD, STD_NON_STANDARD, "Offboard"),
     ModeEntry(Mode.TAKEOFF, STD_TAKEOFF, ""),
     ModeEntry(Mode.LAND, STD_LAND, ""),
+    ModeEntry(Mode.ORBIT, STD_ORBIT, ""),
 )
+# Modes PX4's DO_SET_MODE never selects (Commander: POSCTL with sub mode ORBIT is Position); their
+# command does (MAV_CMD_DO_ORBIT).
+COMMAND_ONLY: frozenset[Mode] = frozenset({Mode.ORBIT})
 STANDARD_MODE: dict[Mode, int] = {e.mode: e.standard for e in VFC_MODES}
-_PX4_OF: dict[Mode, tuple[int, int]] = {e.mode: PX4_MODES[e.mode.name] for e in VFC_MODES}
+_PX4_OF: dict[Mode, tuple[int, int]] = {
+    e.mode: PX4_MODES[e.mode.name] for e in VFC_MODES if e.mode not in COMMAND_ONLY
+}
 LANDED_STATE = {Landed.ON_GROUND: 1, Landed.IN_AIR: 2, Landed.TAKEOFF: 3, Landed.LANDING: 4}
 
 
@@ -78,6 +87,9 @@ def px4_custom_mode(mode: Mode) -> int:
 def px4_mode_name(custom: int) -> str:
     """Name of a PX4 custom_mode word; AUTO modes are told apart by their sub mode."""
     main, sub = (custom >> 16) & 0xFF, (custom >> 24) & 0xFF
+    for name, ms in PX4_MODES.items():  # an exact (main, sub) first: POSCTL's ORBIT
+        if ms == (main, sub):
+            return name
     for name, (m, s) in PX4_MODES.items():
         if _same_px4_mode(m, s, main, sub):
             return name
@@ -85,7 +97,8 @@ def px4_mode_name(custom: int) -> str:
 
 
 def mode_from_px4(main: int, sub: int) -> Mode | None:
-    """The Mode for PX4's (main, sub) mode, None if vfc has no such mode (AUTO with no sub mode: Hold)."""
+    """The Mode PX4's DO_SET_MODE selects for (main, sub), None if vfc has no such mode (AUTO with no sub
+    mode: Hold; COMMAND_ONLY modes never)."""
     for mode, (m, s) in _PX4_OF.items():
         if _same_px4_mode(m, s, main, sub):
             return mode

@@ -11,6 +11,7 @@ class MavCmd(enum.IntEnum):
     NAV_RETURN_TO_LAUNCH = 20
     NAV_LAND = 21
     NAV_TAKEOFF = 22
+    DO_ORBIT = 34
     DO_SET_MODE = 176
     DO_CHANGE_SPEED = 178
     DO_REPOSITION = 192
@@ -34,3 +35,4 @@ class MavCmd(enum.IntEnum):
 FIRST_DO = 176  # MAV_CMD numbers from here on are DO_ commands (not navigation items)
 FORCE_ARM, FORCE_DISARM = 2989.0, 21196.0  # COMPONENT_ARM_DISARM param2 magic numbers (PX4)
 FAILURE_UNIT_GPS, FAILURE_UNIT_MOTOR = 4, 101  # INJECT_FAILURE param1
+ORBIT_YAW_UNCHANGED = 5  # DO_ORBIT param3 ORBIT_YAW_BEHAVIOUR_UNCHANGED (0..4: vfc.choices.OrbitYaw)

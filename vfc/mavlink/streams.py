@@ -46,6 +46,9 @@ PREARM_CHECK = 0x10000000
 # AUTO_* and OFFBOARD (mavlink_messages.cpp); tools read them (mavsummarize: "Autonomous sections").
 # Armed adds MAV_MODE_FLAG_SAFETY_ARMED (128): 29 disarmed, 157 armed.
 HEARTBEAT_BASE_MODE = 1 | 4 | 8 | 16
+# PX4's flags for its position-controlled manual modes: custom (1), guided (8), stabilize (16) and manual
+# input (64), no auto (NAVIGATION_STATE_ORBIT in get_mavlink_navigation_mode).
+BASE_MODE_OF: dict[Mode, int] = {Mode.ORBIT: 1 | 8 | 16 | 64}
 MOTOR_OUTPUTS = 32768
 GPS_SENSOR = 32
 
@@ -67,6 +70,7 @@ DEFAULT_HZ: dict[int, float] = {
     242: 0.5,  # HOME_POSITION
     245: 1.0,  # EXTENDED_SYS_STATE
     375: 10.0,  # ACTUATOR_OUTPUT_STATUS: rotor speeds (rad/s) and motor torques (N m)
+    360: 2.0,  # ORBIT_EXECUTION_STATUS, while orbiting (PX4's mavlink_main normal mode: 2 Hz)
 }
 
 
@@ -114,6 +118,7 @@ class Telemetry:
             242: self.home_position,
             245: self.extended_sys_state,
             375: self.actuator_output_status,
+            360: self.orbit_execution_status,
         }
         self.modes = ModeMessages(vehicle)
         self.builders[CURRENT_MODE_ID] = self.modes.current  # on request (REQUEST_MESSAGE)
@@ -168,7 +173,8 @@ class Telemetry:
     def heartbeat(self) -> Any:
         s = self.v.status()
         d = self.d
-        base = HEARTBEAT_BASE_MODE | (d.MAV_MODE_FLAG_SAFETY_ARMED if s.armed else 0)
+        base = BASE_MODE_OF.get(s.mode, HEARTBEAT_BASE_MODE)
+        base |= d.MAV_MODE_FLAG_SAFETY_ARMED if s.armed else 0
         if s.lost or s.crashed:
             status = d.MAV_STATE_EMERGENCY
         else:
@@ -353,6 +359,18 @@ class Telemetry:
         s = self.v.status()
         vals = [*s.rotor_rads, *s.tau_applied_nm, *s.tau_cmd_nm]
         return self.d.MAVLink_actuator_output_status_message(self._us(), 0xFFF, vals + [0.0] * 20)
+
+    def orbit_execution_status(self) -> Any:
+        """The circle flown (None, so not sent, outside ORBIT), as PX4's orbit_status: radius signed
+        (> 0 clockwise), MAV_FRAME_GLOBAL, centre latitude and longitude degE7, its altitude AMSL."""
+        o = self.v.status().orbit
+        if o is None:
+            return None
+        x, y, z = o.center_enu_m
+        lat, lon = self.geo.e7(x, y)
+        radius = o.radius_m if o.clockwise else -o.radius_m
+        amsl = self.geo.alt0 + z
+        return self.d.MAVLink_orbit_execution_status_message(self._us(), radius, 0, lat, lon, amsl)
 
     def autopilot_version(self) -> Any:
         from vfc import __version__

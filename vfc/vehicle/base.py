@@ -145,6 +145,9 @@ class VehicleBase:
     def _arrived(self, x: tuple[float, ...], radius: float) -> bool:
         raise NotImplementedError
 
+    def _shape(self, dtn: float) -> None:
+        raise NotImplementedError
+
     def offboard_ready(self) -> bool:
         raise NotImplementedError
 

@@ -27,6 +27,7 @@ from vfc.plant.dynamics import Plant, PlantParams
 from vfc.plant.state import YAW, State, X, Y, Z
 from vfc.vehicle.disturbances import Disturbances, Schedule
 from vfc.vehicle.flight_modes import build_modes
+from vfc.vehicle.flight_modes.orbit import orbit_status
 from vfc.vehicle.land_detector import ON_GROUND_M, LandDetector
 from vfc.vehicle.missions import Missions
 from vfc.vehicle.modes import Modes
@@ -184,6 +185,7 @@ class Vehicle(Parameters, Modes, Navigator, Missions, Offboard, LandDetector, Di
             self.gps_failed,
             p.lost_at is not None,
             self.crashed_at is not None,
+            orbit_status(self),
         )
         self._status = s
         return s

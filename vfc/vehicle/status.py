@@ -7,14 +7,26 @@ never inside the 1 kHz loop, so a tick nobody looks at costs nothing.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import NamedTuple
 
+from vfc.choices import OrbitYaw
 from vfc.control.setpoint import Setpoint
 from vfc.flight_types import Landed, Mode, Motors
 from vfc.plant.state import EULER, POS, RATE, ROTORS, VEL
 
 Vec3 = tuple[float, float, float]
 Vec4 = tuple[float, float, float, float]
+
+
+@dataclass(frozen=True, slots=True)
+class OrbitStatus:
+    """The circle an orbit flies (what ORBIT_EXECUTION_STATUS reports)."""
+
+    center_enu_m: Vec3  # centre (x east, y north) and the circle's height above home, m
+    radius_m: float  # > 0, m
+    clockwise: bool  # the direction it flies, seen from above (MAVLink's positive radius)
+    yaw: OrbitYaw  # the yaw behaviour
 
 
 class VehicleStatus(NamedTuple):
@@ -42,6 +54,7 @@ class VehicleStatus(NamedTuple):
     gps_failed: bool
     lost: bool  # the simulation diverged (plant frozen)
     crashed: bool  # flipped since the last (forced) arm
+    orbit: OrbitStatus | None = None  # the circle, in ORBIT mode
 
     @property
     def yaw_rad(self) -> float:

@@ -10,6 +10,7 @@ from vfc.vehicle.flight_modes.hold import HoldMode
 from vfc.vehicle.flight_modes.land import LandMode
 from vfc.vehicle.flight_modes.mission import MissionMode
 from vfc.vehicle.flight_modes.offboard import OffboardMode
+from vfc.vehicle.flight_modes.orbit import OrbitMode
 from vfc.vehicle.flight_modes.rtl import RtlMode
 from vfc.vehicle.flight_modes.takeoff import TakeoffMode
 
@@ -20,6 +21,7 @@ MODE_TYPES: tuple[type[FlightMode], ...] = (
     RtlMode,
     LandMode,
     OffboardMode,
+    OrbitMode,
 )
 
 
