@@ -9,7 +9,7 @@ from types import ModuleType
 from typing import Any
 
 from vfc.flight_types import Mode
-from vfc.mavlink.convert import STANDARD_MODE, VFC_MODES, px4_custom_mode
+from vfc.mavlink.convert import COMMAND_ONLY, STANDARD_MODE, VFC_MODES, px4_custom_mode
 from vfc.vehicle import Vehicle
 
 AVAILABLE_MODES_ID, CURRENT_MODE_ID = 435, 436
@@ -31,8 +31,11 @@ class ModeMessages:
         return self._dev
 
     def _selectable(self, mode: Mode) -> bool:
-        """PX4's can_set_nav_states_mask: the modes whose requirements hold now."""
+        """PX4's can_set_nav_states_mask: the modes whose requirements hold now (a COMMAND_ONLY mode is
+        not selected by its custom mode: Orbit is entered by MAV_CMD_DO_ORBIT)."""
         v = self.v
+        if mode in COMMAND_ONLY:
+            return False
         if mode is Mode.OFFBOARD:
             return v.offboard_ready()
         return bool(v.mission) if mode is Mode.MISSION else True
