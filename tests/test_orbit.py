@@ -72,10 +72,11 @@ def _track(s: LiveSim, sim_s: float) -> list[tuple[float, float, float, float, f
     return [(m.time_boot_ms * 1e-3, m.x, m.y, m.z, m.vx, m.vy) for m in s.take("LOCAL_POSITION_NED")]
 
 
-def _on_circle_from(track: list, c_ne: tuple[float, float], r: float, tol: float) -> list:
-    """The samples from the first one within tol of the circle (the approach over) on."""
-    for i, (_, n, e, *_rest) in enumerate(track):
-        if abs(math.hypot(n - c_ne[0], e - c_ne[1]) - r) < tol:
+def _on_circle_from(track: list, c_ne: tuple[float, float], r: float, tol: float, down: float) -> list:
+    """The samples from the first one within tol of the circle and 0.1 m of its height (the approach
+    over) on."""
+    for i, (_, n, e, d, *_rest) in enumerate(track):
+        if abs(math.hypot(n - c_ne[0], e - c_ne[1]) - r) < tol and abs(d - down) < 0.1:
             return track[i:]
     raise AssertionError("never reached the circle")
 
@@ -97,11 +98,13 @@ def _clockwise(track: list, c_ne: tuple[float, float]) -> float:
     return sum(z) / len(z)
 
 
-def test_orbit_of_10m_at_2mps_holds_its_radius_clockwise():
+@pytest.mark.parametrize("controller", ["nftsm", "pid"])
+def test_orbit_of_10m_at_2mps_holds_its_radius_clockwise(controller):
     """DO_ORBIT (COMMAND_LONG) 10 m at 2 m/s, front to centre, 20 m north, 10 m up: the vehicle reaches the
     circle and from then on keeps its radius within 0.2 m at 2 m/s clockwise (positive radius), nose to the
-    centre; HEARTBEAT says POSCTL/ORBIT with PX4's base flags; ORBIT_EXECUTION_STATUS (2 Hz) the circle."""
-    with LiveSim(CFG) as s:
+    centre; HEARTBEAT says POSCTL/ORBIT with PX4's base flags; ORBIT_EXECUTION_STATUS (2 Hz) the circle.
+    Both controllers (the paper's NFTSM cascade, the PID baseline) fly it."""
+    with LiveSim(config.with_value(CFG, "CTL_CONTROLLER", controller)) as s:
         _flying(s)
         geo = s.ap.geo
         lat, lon = (_f32(d) for d in geo.to_global(0.0, 20.0))  # what COMMAND_LONG carries
@@ -111,7 +114,7 @@ def test_orbit_of_10m_at_2mps_holds_its_radius_clockwise():
         ack = _orbit_long(s, 10.0, 2.0, CENTER, NAN, lat, lon, geo.alt0 + 10.0)
         assert ack.result == ACCEPTED
         track = _track(s, 60.0)
-        on = _on_circle_from(track, c, 10.0, 0.05)
+        on = _on_circle_from(track, c, 10.0, 0.05, -10.0)
         assert on[0][0] - t0 < 15.0  # the approach: 10 m north and 7.5 m up
         radial = [abs(math.hypot(n - c[0], e - c[1]) - 10.0) for _, n, e, *_ in on]
         assert max(radial) < 0.2
@@ -144,7 +147,7 @@ def test_direction_is_the_sign_of_radius_times_speed():
             _flying(s)
             ack = _orbit_int(s, (p1, p2, CENTER, NAN), 20.0, 0.0, s.ap.geo.alt0 + 10.0)
             assert ack.result == ACCEPTED
-            on = _on_circle_from(_track(s, 25.0), (20.0, 0.0), 10.0, 0.05)
+            on = _on_circle_from(_track(s, 25.0), (20.0, 0.0), 10.0, 0.05, -10.0)
             assert max(abs(math.hypot(n - 20.0, e) - 10.0) for _, n, e, *_ in on) < 0.2
             assert _clockwise(on[60:], (20.0, 0.0)) < -19.0
             assert s.wait("ORBIT_EXECUTION_STATUS").radius == -10.0
@@ -162,7 +165,7 @@ def test_nan_parameters_keep_px4s_defaults_and_the_speed_is_limited():
         assert o.radius == 1.0 and o.frame == 0
         assert abs(o.x - lat0) <= 2 and abs(o.y - lon0) <= 2  # degE7 (1 cm)
         assert o.z == pytest.approx(s.ap.geo.alt0 - d0, abs=0.01)
-        on = _on_circle_from(_track(s, 20.0), (n0, e0), 1.0, 0.02)
+        on = _on_circle_from(_track(s, 20.0), (n0, e0), 1.0, 0.02, d0)
         late = [p for p in on if p[0] > on[0][0] + 3.0]
         assert max(abs(math.hypot(n - n0, e - e0) - 1.0) for _, n, e, *_ in late) < 0.05
         assert all(abs(math.hypot(vn, ve) - 1.0) < 0.05 for *_, vn, ve in late)
@@ -203,7 +206,7 @@ def test_qgc_orbit_guided_action():
         assert ack.result == ACCEPTED
         hb = s.wait("HEARTBEAT")
         assert hb.custom_mode == POSCTL << 16 | SUB_ORBIT << 24
-        on = _on_circle_from(_track(s, 40.0), (0.0, 30.0), 15.0, 0.05)
+        on = _on_circle_from(_track(s, 40.0), (0.0, 30.0), 15.0, 0.05, -8.0)
         assert max(abs(math.hypot(n, e - 30.0) - 15.0) for _, n, e, *_ in on) < 0.2
         assert _clockwise(on[60:], (0.0, 30.0)) < -14.0  # 1 m/s at 15 m, counter-clockwise
         o = s.wait("ORBIT_EXECUTION_STATUS")
@@ -282,7 +285,7 @@ def test_mavsdk_do_orbit_example(run):  # noqa: F811 (the fixture)
     c = _metres(home.latitude_deg, home.longitude_deg, lat, lon)
     track = [(0.0, *_metres(home.latitude_deg, home.longitude_deg, la, lo), -alt, 0.0, 0.0)
              for la, lo, alt in got]  # fmt: skip
-    on = _on_circle_from(track, c, 10.0, 0.05)
+    on = _on_circle_from(track, c, 10.0, 0.05, -orbit_height)
     assert len(on) > 0.5 * len(track)
     assert max(abs(math.hypot(n - c[0], e - c[1]) - 10.0) for _, n, e, *_ in on) < 0.2
     assert max(abs(-d - orbit_height) for _, _, _, d, _, _ in on) < 0.2

@@ -71,6 +71,18 @@ def centripetal_max(f: FlightConfig, tilt_max_rad: float, g: float) -> float:
     return min(CENTRIPETAL_MAX_MPS2, f.acc_hor, g * math.tan(tilt_max_rad))
 
 
+def _centripetal_max(v: VehicleBase) -> float:
+    return centripetal_max(v.cfg.flight, v.cfg.position.tilt_max, v.cfg.vehicle.gravity)
+
+
+def fresh_circle(v: VehicleBase) -> Circle:
+    """FlightTaskOrbit::activate's circle: 1 m at 1 m/s (within the limits) clockwise about the vehicle,
+    front to the centre."""
+    x = v.plant.x
+    speed = orbit_speed(RADIUS_MIN_M, START_SPEED_MPS, v.cfg.flight.xy_vel_max, _centripetal_max(v))
+    return Circle((x[X], x[Y], x[Z]), RADIUS_MIN_M, speed, True, OrbitYaw.CENTER)
+
+
 def orbit_speed(radius_m: float, speed_mps: float, v_max: float, a_max: float) -> float:
     """PX4's _sanitizeParams: the speed within +-v_max and, when v^2 >= a_max r, reduced to
     sqrt(a_max r) (a small radius at a low speed is the safe combination); the sign is kept."""
@@ -160,12 +172,8 @@ class OrbitMode(FlightMode):
 
     def enter(self, v: VehicleBase, prev: Mode) -> None:
         """FlightTaskOrbit::activate: a 1 m circle at 1 m/s clockwise about the vehicle, front to centre."""
-        x = v.plant.x
-        f = v.cfg.flight
-        a_max = centripetal_max(f, v.cfg.position.tilt_max, v.cfg.vehicle.gravity)
-        v0 = orbit_speed(RADIUS_MIN_M, START_SPEED_MPS, f.xy_vel_max, a_max)
-        self.circle = Circle((x[X], x[Y], x[Z]), RADIUS_MIN_M, v0, True, OrbitYaw.CENTER)
-        self.held_yaw = x[YAW]
+        self.circle = fresh_circle(v)
+        self.held_yaw = v.plant.x[YAW]
         self.approaching = True  # from the vehicle (the reference restarted there)
 
     def _approach(self, v: VehicleBase) -> None:
@@ -255,15 +263,8 @@ def orbit(v: VehicleBase, req: OrbitRequest) -> Reply:
     if not isinstance(mode, OrbitMode):
         return deny("Orbit not supported")
     orbiting = v.mode is Mode.ORBIT
-    f = v.cfg.flight
-    a_max = centripetal_max(f, v.cfg.position.tilt_max, v.cfg.vehicle.gravity)
-    if orbiting:
-        now = mode.circle
-    else:  # what entering the mode would start from (FlightTaskOrbit::activate)
-        x = v.plant.x
-        v0 = orbit_speed(RADIUS_MIN_M, START_SPEED_MPS, f.xy_vel_max, a_max)
-        now = Circle((x[X], x[Y], x[Z]), RADIUS_MIN_M, v0, True, OrbitYaw.CENTER)
-    c = resolve(now, req, orbiting, f, a_max)
+    now = mode.circle if orbiting else fresh_circle(v)  # entering starts from FlightTaskOrbit::activate's
+    c = resolve(now, req, orbiting, v.cfg.flight, _centripetal_max(v))
     if isinstance(c, str):
         return deny(c)
     if not inside_fence(v, c):
