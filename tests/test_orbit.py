@@ -20,7 +20,9 @@ from test_mavsdk import Watch
 from test_mavsdk_examples import _healthy, _home, _metres, run  # noqa: F401 (run: the fixture)
 
 from vfc import config
+from vfc.choices import OrbitYaw
 from vfc.mavlink.testing import LiveSim
+from vfc.vehicle.flight_modes.orbit import Circle, circle_yaw, closest_on_circle, orbit_speed
 
 CFG = config.load(Path(__file__).resolve().parents[1] / "configs" / "consistent.toml")
 NAN = math.nan
@@ -291,3 +293,23 @@ def test_mavsdk_do_orbit_example(run):  # noqa: F811 (the fixture)
     assert max(abs(-d - orbit_height) for _, _, _, d, _, _ in on) < 0.2
     action.return_to_launch()
     watch.until("Return", lambda t: t["flight_mode"] is FlightMode.RETURN_TO_LAUNCH, 5.0)
+
+
+def test_speed_limits_and_yaw_laws():
+    """_sanitizeParams: within +-MPC_XY_VEL_MAX, then v^2 < a r (sign kept); the yaw laws' directions:
+    front to the centre, and TANGENT along the circle's clockwise velocity (ENU: clockwise is -z)."""
+    assert orbit_speed(10.0, 2.0, 12.0, 2.0) == 2.0
+    assert orbit_speed(10.0, -20.0, 12.0, 2.0) == pytest.approx(-math.sqrt(20.0))
+    assert orbit_speed(100.0, 20.0, 12.0, 2.0) == 12.0
+    assert orbit_speed(1.0, 1.0, 12.0, 0.5) == pytest.approx(math.sqrt(0.5))  # MPC_ACC_HOR 0.5
+    c = Circle((5.0, 5.0, 3.0), 2.0, 1.0, True, OrbitYaw.CENTER)
+    p = (7.0, 5.0, 3.0)  # east of the centre
+    assert abs(math.remainder(circle_yaw(c, p, 0.3, 0.4) - math.pi, 2 * math.pi)) < 1e-12  # west
+    cw = Circle(c.center_enu_m, 2.0, 1.0, True, OrbitYaw.TANGENT)
+    assert circle_yaw(cw, p, 0.3, 0.4) == pytest.approx(-math.pi / 2)  # clockwise east of centre: south
+    ccw = Circle(c.center_enu_m, 2.0, -1.0, False, OrbitYaw.TANGENT)
+    assert circle_yaw(ccw, p, 0.3, 0.4) == pytest.approx(math.pi / 2)
+    assert circle_yaw(Circle(c.center_enu_m, 2.0, 1.0, True, OrbitYaw.INITIAL), p, 0.3, 0.4) == 0.3
+    assert circle_yaw(Circle(c.center_enu_m, 2.0, 1.0, True, OrbitYaw.UNCONTROLLED), p, 0.3, 0.4) == 0.4
+    assert closest_on_circle(c.center_enu_m, 2.0, (9.0, 5.0, 0.0), 0.0) == (7.0, 5.0, 3.0)
+    assert closest_on_circle(c.center_enu_m, 2.0, (5.0, 5.0, 3.0), 0.0) == (3.0, 5.0, 3.0)  # backs out west

@@ -248,7 +248,7 @@ class OrbitMode(FlightMode):
 
     def status(self) -> OrbitStatus:
         c = self.circle
-        return OrbitStatus(c.center_enu_m, c.radius_m, c.speed_mps > 0.0, c.yaw)
+        return OrbitStatus(c.center_enu_m, c.radius_m, c.speed_mps >= 0.0, c.yaw)  # PX4's signNoZero
 
 
 def orbit(v: VehicleBase, req: OrbitRequest) -> Reply:
