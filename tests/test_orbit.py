@@ -21,7 +21,9 @@ from test_mavsdk_examples import _healthy, _home, _metres, run  # noqa: F401 (ru
 
 from vfc import config
 from vfc.choices import OrbitYaw
+from vfc.mavlink import pymav
 from vfc.mavlink.testing import LiveSim
+from vfc.mavlink.wire import encoder
 from vfc.vehicle.flight_modes.orbit import Circle, circle_yaw, closest_on_circle, orbit_speed
 
 CFG = config.load(Path(__file__).resolve().parents[1] / "configs" / "consistent.toml")
@@ -139,6 +141,10 @@ def test_orbit_of_10m_at_2mps_holds_its_radius_clockwise(controller):
         assert (o.radius, o.frame) == (10.0, 0)
         assert abs(o.x - lat * 1e7) < 1.0 and abs(o.y - lon * 1e7) < 1.0
         assert o.z == pytest.approx(geo.alt0 + 10.0)
+        msg = s.ap.telemetry.build(360)  # the lean encoder frames it as pymavlink does
+        ref = pymav.dialect().MAVLink(None, srcSystem=1, srcComponent=1)
+        ref.seq = 9
+        assert encoder(type(msg)).frame(msg, 9, 1, 1) == bytes(msg.pack(ref))
 
 
 def test_direction_is_the_sign_of_radius_times_speed():

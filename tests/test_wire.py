@@ -48,13 +48,15 @@ def test_every_stream_frame_is_the_bytes_pymavlink_writes() -> None:
     built = 0
     for msgid in ap.telemetry.builders:
         msg = ap.telemetry.build(msgid)
+        if msg is None:  # nothing to send now: ORBIT_EXECUTION_STATUS outside Orbit (test_orbit.py)
+            continue
         enc = encoder(type(msg))
         if enc is None:
             continue
         for seq in (0, 1, 200, 255):
             assert enc.frame(msg, seq, 7, 1) == _reference(msg, seq, 7, 1), msg.get_type()
         built += 1
-    assert built >= len(DEFAULT_HZ)  # all default streams take the lean path (none has char fields)
+    assert built >= len(DEFAULT_HZ) - 1  # all default streams take the lean path (none has char fields)
 
 
 def test_messages_with_text_fields_keep_pymavlink() -> None:
@@ -134,7 +136,7 @@ def test_one_tick_of_streams_is_one_datagram_that_pymavlink_parses_whole() -> No
                 break
             assert len(more) <= DATAGRAM_MAX
             seen += [m.get_type() for m in parser.parse_buffer(more)]
-        want = {D.mavlink_map[i].msgname for i in DEFAULT_HZ}
+        want = {D.mavlink_map[i].msgname for i in DEFAULT_HZ} - {"ORBIT_EXECUTION_STATUS"}  # only orbiting
         assert want <= set(seen), want - set(seen)
     finally:
         ap.close()
