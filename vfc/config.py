@@ -335,6 +335,68 @@ class FlightConfig:
         True, None, None, "", "offboard setpoints shaped by the MPC_* speed and acceleration limits "
         "(false: raw, the paper's step)", param="NAV_SP_SHAPE",
     )
+    # Manual control (MANUAL_CONTROL; Position, Altitude, Stabilized): PX4's names, units and defaults.
+    man_vel: float = _p(
+        10.0, 3.0, 20.0, "m/s", "Position mode: horizontal speed at full stick", param="MPC_VEL_MANUAL"
+    )
+    man_tilt_max: float = _p(
+        35.0, 1.0, 70.0, "deg", "Stabilized and Altitude mode: tilt at full stick", param="MPC_MAN_TILT_MAX"
+    )
+    man_yaw_max: float = _p(
+        150.0, 0.0, 400.0, "deg/s", "manual modes: yaw rate at full yaw stick", param="MPC_MAN_Y_MAX"
+    )
+    man_yaw_tau: float = _p(
+        0.08, 0.0, 5.0, "s", "Position and Altitude mode: yaw rate input filter time constant",
+        param="MPC_MAN_Y_TAU",
+    )
+    hold_dz: float = _p(
+        0.1, 0.0, 1.0, "", "Position and Altitude mode: stick deadzone (share of the travel)",
+        param="MPC_HOLD_DZ",
+    )
+    xy_man_expo: float = _p(
+        0.6, 0.0, 1.0, "", "Position mode: roll/pitch stick expo (0 linear, 1 cubic)", param="MPC_XY_MAN_EXPO"
+    )
+    z_man_expo: float = _p(
+        0.6, 0.0, 1.0, "", "Position and Altitude mode: throttle stick expo", param="MPC_Z_MAN_EXPO"
+    )
+    yaw_expo: float = _p(
+        0.6, 0.0, 1.0, "", "Position and Altitude mode: yaw stick expo", param="MPC_YAW_EXPO"
+    )
+    thr_hover: float = _p(
+        0.5, 0.1, 0.8, "norm", "hover thrust: centre throttle in Stabilized (MPC_THR_CURVE 0)",
+        param="MPC_THR_HOVER",
+    )
+    manthr_min: float = _p(
+        0.08, 0.0, 1.0, "norm", "Stabilized mode: collective thrust at the lowest throttle",
+        param="MPC_MANTHR_MIN",
+    )
+    thr_max: float = _p(
+        1.0, 0.0, 1.0, "norm", "Stabilized mode: collective thrust at full throttle", param="MPC_THR_MAX"
+    )
+    rc_loss_t: float = _p(
+        0.5, 0.0, 35.0, "s", "manual control loss timeout (no MANUAL_CONTROL this long)",
+        param="COM_RC_LOSS_T",
+    )
+    rc_loss_act: LinkLossAction = _p(
+        LinkLossAction.RTL, None, None, "",
+        "action on manual control loss (armed, in the air, after COM_FAIL_ACT_T in Hold)",
+        choices=LinkLossAction, param="NAV_RCL_ACT",
+    )
+    rc_loss_except: int = _p(
+        0, 0, 7, "", "modes without the manual control loss failsafe: bits 0 Mission, 1 Hold (and"
+        " Takeoff), 2 Offboard", param="COM_RCL_EXCEPT",
+    )
+    fail_act_t: float = _p(
+        5.0, 0.0, 25.0, "s", "Hold this long before the manual control loss action (vfc: that failsafe"
+        " only)", param="COM_FAIL_ACT_T",
+    )
+    arm_gesture: bool = _p(
+        True, None, None, "", "arm and disarm by the sticks' gesture (throttle low, yaw full right / left)",
+        param="MAN_ARM_GESTURE",
+    )
+    arm_hyst: int = _p(
+        1000, 100, 1500, "ms", "how long the arm or disarm gesture must be held", param="COM_RC_ARM_HYST"
+    )
     acceptance_radius: float = _p(
         10.0, 0.05, 100.0, "m", "waypoint acceptance radius (item param2 overrides)", param="NAV_ACC_RAD"
     )

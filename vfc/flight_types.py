@@ -25,6 +25,9 @@ class Mode(enum.Enum):
     RTL = "rtl"
     LAND = "land"
     OFFBOARD = "offboard"
+    POSCTL = "posctl"  # Position: sticks command velocity, centred sticks hold position
+    ALTCTL = "altctl"  # Altitude: sticks tilt, throttle commands climb rate
+    STABILIZED = "stabilized"  # Stabilized: sticks tilt and yaw rate, throttle is collective thrust
 
 
 class Landed(enum.Enum):
@@ -83,6 +86,20 @@ class OffboardTarget:
     acc_enu_mps2: tuple[float, float, float] | None = None
     yaw_rad: float | None = None  # ENU yaw (from east, CCW)
     yaw_rate_rads: float | None = None  # about world z (up)
+
+
+@dataclass(frozen=True, slots=True)
+class Sticks:
+    """One manual control input as PX4's manual_control_setpoint holds it (MAVLink's MANUAL_CONTROL is
+    decoded at the edge, vfc.mavlink.convert.decode_sticks), the throttle as a 0..1 stick position."""
+
+    roll: float  # right stick sideways, [-1, 1]: +1 full right (roll right, fly right)
+    pitch: float  # right stick fore-aft, [-1, 1]: +1 full forward (nose down, fly forward)
+    throttle: float  # left stick fore-aft, [0, 1]: 0 bottom, 0.5 centre, 1 top
+    yaw: float  # left stick sideways, [-1, 1]: +1 full right (yaw clockwise seen from above)
+
+
+CENTRED = Sticks(0.0, 0.0, 0.5, 0.0)  # every stick at rest (PX4's sticks without input)
 
 
 class ItemKind(enum.Enum):

@@ -18,7 +18,7 @@ from vfc.config import Config
 from vfc.errors import VfcError
 from vfc.flight_types import OffboardTarget, Severity
 from vfc.mavlink import commands, offboard, pymav
-from vfc.mavlink.convert import Geo
+from vfc.mavlink.convert import Geo, decode_sticks
 from vfc.mavlink.links import Channel, open_link
 from vfc.mavlink.missions import MissionService
 from vfc.mavlink.params import ParamService
@@ -86,6 +86,7 @@ class Autopilot:
             "MISSION_SET_CURRENT": self.missions.set_current,
             "SET_POSITION_TARGET_LOCAL_NED": self._setpoint_local,
             "SET_POSITION_TARGET_GLOBAL_INT": self._setpoint_global,
+            "MANUAL_CONTROL": self._manual_control,
             "TIMESYNC": self._timesync,
             "PING": self._ping,
             "FILE_TRANSFER_PROTOCOL": self._ftp,
@@ -256,6 +257,10 @@ class Autopilot:
             self.statustext(Severity.WARNING, f"Setpoint ignored: {target}", throttle_s=1.0)
             return
         self.vehicle.offboard_setpoint(target)  # refusals come back as (throttled) notices
+
+    def _manual_control(self, ch: Channel, m: Message) -> None:
+        if m.target in (0, self.sysid):  # PX4: target 0 or this system
+            self.vehicle.manual_input(decode_sticks(m.x, m.y, m.z, m.r))
 
     def _timesync(self, ch: Channel, m: Message) -> None:
         if m.tc1 == 0:

@@ -124,7 +124,7 @@ def set_mode(ap: Ports, base: int, main: int, sub: int) -> Reply:
         return Reply(Result.DENIED, "Mode denied: only PX4 custom modes")
     mode = mode_from_px4(main, sub)
     if mode is None:
-        return Reply(Result.DENIED, f"Mode {main}.{sub} not available (no RC: no manual modes)")
+        return Reply(Result.DENIED, f"Mode {main}.{sub} not available")
     return ap.vehicle.set_mode(mode)
 
 

@@ -12,21 +12,23 @@ import math
 import struct
 from typing import NamedTuple
 
-from vfc.flight_types import Landed, Mode
+from vfc.flight_types import Landed, Mode, Sticks
 from vfc.numeric import wrap_pi
 
 EARTH_R_M = 6378137.0
 HALF_PI = 0.5 * math.pi
 
 # PX4's modes by name: (main, sub) of custom_mode = main << 16 | sub << 24 (PX4 px4_custom_mode.h). The
-# one table of them: vfc flies the AUTO ones and OFFBOARD, `ground` names any PX4's (manual ones too).
+# one table of them: vfc flies the AUTO ones, OFFBOARD and the manual ones but MANUAL, `ground` names any.
+PX4_MAIN_POSCTL = 3
 PX4_MAIN_AUTO = 4
 PX4_MAIN_OFFBOARD = 6
 PX4_MODES: dict[str, tuple[int, int]] = {
     "MANUAL": (1, 0),
     "ALTCTL": (2, 0),
-    "POSCTL": (3, 0),
+    "POSCTL": (PX4_MAIN_POSCTL, 0),
     "OFFBOARD": (PX4_MAIN_OFFBOARD, 0),
+    "STABILIZED": (7, 0),
     "TAKEOFF": (PX4_MAIN_AUTO, 2),
     "HOLD": (PX4_MAIN_AUTO, 3),
     "MISSION": (PX4_MAIN_AUTO, 4),
@@ -35,6 +37,7 @@ PX4_MODES: dict[str, tuple[int, int]] = {
 }
 # Current MAVLink MAV_STANDARD_MODE (pymavlink 2.4.50's copy predates RETURN_HOME and is off by one).
 STD_NON_STANDARD, STD_RETURN_HOME, STD_MISSION, STD_LAND, STD_TAKEOFF = 0, 5, 7, 8, 9
+STD_POSITION_HOLD, STD_ALTITUDE_HOLD = 1, 4
 
 
 class ModeEntry(NamedTuple):
@@ -50,10 +53,13 @@ class ModeEntry(NamedTuple):
 # line here (its name must be a PX4_MODES key); the PX4 word, the reverse lookup, AVAILABLE_MODES and
 # CURRENT_MODE follow from it.
 VFC_MODES: tuple[ModeEntry, ...] = (
+    ModeEntry(Mode.ALTCTL, STD_ALTITUDE_HOLD, ""),
+    ModeEntry(Mode.POSCTL, STD_POSITION_HOLD, ""),
     ModeEntry(Mode.MISSION, STD_MISSION, ""),
     ModeEntry(Mode.HOLD, STD_NON_STANDARD, "Hold"),
     ModeEntry(Mode.RTL, STD_RETURN_HOME, ""),
     ModeEntry(Mode.OFFBOARD, STD_NON_STANDARD, "Offboard"),
+    ModeEntry(Mode.STABILIZED, STD_NON_STANDARD, "Stabilized"),
     ModeEntry(Mode.TAKEOFF, STD_TAKEOFF, ""),
     ModeEntry(Mode.LAND, STD_LAND, ""),
 )
@@ -93,8 +99,21 @@ def mode_from_px4(main: int, sub: int) -> Mode | None:
 
 
 def _same_px4_mode(m: int, s: int, main: int, sub: int) -> bool:
-    """(main, sub) is the table's (m, s): only AUTO modes are told apart by their sub mode."""
-    return m == main and (s == sub or m != PX4_MAIN_AUTO)
+    """(main, sub) is the table's (m, s): only AUTO and POSCTL (sub 1 ORBIT, 2 SLOW) modes are told
+    apart by their sub mode."""
+    return m == main and (s == sub or m not in (PX4_MAIN_AUTO, PX4_MAIN_POSCTL))
+
+
+def decode_sticks(x: int, y: int, z: int, r: int) -> Sticks:
+    """MANUAL_CONTROL's axes as PX4's handle_message_manual_control takes them: x pitch (forward +),
+    y roll (right +), r yaw (right +), each -1000..1000, and z throttle 0..1000 (500 centre; MAVSDK
+    and QGC send 0..1000). An axis outside its range (INT16_MAX: unused; a negative z) is left
+    centred, as PX4 leaves it 0."""
+
+    def axis(v: int) -> float:
+        return v / 1000.0 if -1000 <= v <= 1000 else 0.0
+
+    return Sticks(axis(y), axis(x), z / 1000.0 if 0 <= z <= 1000 else 0.5, axis(r))
 
 
 def yaw_enu_to_ned(yaw_enu: float) -> float:

@@ -11,7 +11,17 @@ from vfc.config import Config
 from vfc.control.controller import Controller
 from vfc.control.reference import Limits
 from vfc.control.setpoint import AttitudeSetpoint, Setpoint
-from vfc.flight_types import Landed, MissionItem, Mode, Motors, OffboardTarget, Reply, Result, Severity
+from vfc.flight_types import (
+    Landed,
+    MissionItem,
+    Mode,
+    Motors,
+    OffboardTarget,
+    Reply,
+    Result,
+    Severity,
+    Sticks,
+)
 from vfc.plant.dynamics import Plant
 
 if TYPE_CHECKING:
@@ -85,6 +95,12 @@ class VehicleBase:
     _off: Vec3
     _off_v: Vec3
     _off_a: Vec3
+    # Manual control (vfc.vehicle.manual): the last sticks, their time, the loss failsafe, the gesture.
+    _sticks: Sticks | None
+    _man_t: float
+    _rcl_t: float | None
+    _rcl_acted: bool
+    _gesture_since: dict[str, float]
     # Ground station, arming, the land detector.
     _gcs_t: float | None
     _link_lost: bool
@@ -152,6 +168,15 @@ class VehicleBase:
         raise NotImplementedError
 
     def _offboard_sp(self, dtn: float) -> None:
+        raise NotImplementedError
+
+    def _manual_loss(self, t: float, mode: Mode) -> Mode:
+        raise NotImplementedError
+
+    def manual_ok(self) -> bool:
+        raise NotImplementedError
+
+    def sticks(self) -> Sticks:
         raise NotImplementedError
 
     def _mission_step(self, t: float, x: tuple[float, ...]) -> None:

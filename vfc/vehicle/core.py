@@ -22,12 +22,13 @@ from vfc.config import Config
 from vfc.control.factory import make_controller
 from vfc.control.reference import NAV_DIVIDER
 from vfc.control.setpoint import AttitudeSetpoint, Setpoint
-from vfc.flight_types import Landed, MissionItem, Mode, Motors, OffboardTarget, Severity
+from vfc.flight_types import Landed, MissionItem, Mode, Motors, OffboardTarget, Severity, Sticks
 from vfc.plant.dynamics import Plant, PlantParams
 from vfc.plant.state import YAW, State, X, Y, Z
 from vfc.vehicle.disturbances import Disturbances, Schedule
 from vfc.vehicle.flight_modes import build_modes
 from vfc.vehicle.land_detector import ON_GROUND_M, LandDetector
+from vfc.vehicle.manual import Manual
 from vfc.vehicle.missions import Missions
 from vfc.vehicle.modes import Modes
 from vfc.vehicle.navigator import Navigator, Phase
@@ -42,7 +43,7 @@ def resting_state(cfg: Config) -> State:
     return State((s.x0, s.y0, s.z0), (0.0, 0.0, 0.0), (0.0, 0.0, s.yaw0), (0.0, 0.0, 0.0), (0.0,) * 4)  # type: ignore[arg-type]
 
 
-class Vehicle(Parameters, Modes, Navigator, Missions, Offboard, LandDetector, Disturbances):
+class Vehicle(Parameters, Modes, Navigator, Missions, Offboard, Manual, LandDetector, Disturbances):
     """The plant, the controller and the flight logic; `tick()` advances one base tick of dt seconds."""
 
     def __init__(self, cfg: Config, initial: State | None = None) -> None:
@@ -88,6 +89,11 @@ class Vehicle(Parameters, Modes, Navigator, Missions, Offboard, LandDetector, Di
         self._off = (0.0, 0.0, 0.0)  # shaped reference - offboard goal, m (NAV_SP_SHAPE)
         self._off_v = (0.0, 0.0, 0.0)  # its rate, m/s
         self._off_a = (0.0, 0.0, 0.0)  # and its acceleration, m/s^2
+        self._sticks: Sticks | None = None  # the last manual control input (vfc.vehicle.manual)
+        self._man_t = -math.inf  # its simulated time, s
+        self._rcl_t: float | None = None  # start of the manual control loss failsafe
+        self._rcl_acted = False
+        self._gesture_since: dict[str, float] = {}
         self._gcs_t: float | None = None
         self._link_lost = False
         self._arm_t = 0.0

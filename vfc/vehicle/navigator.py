@@ -79,7 +79,8 @@ class Navigator(VehicleBase):
         self._detect_land(mode, t, x)
 
     def _failsafes(self, t: float, x: tuple[float, ...]) -> Mode:
-        """Offboard loss, link loss, GPS loss and the geofence; returns the mode flown from now on."""
+        """Offboard loss, manual control loss, link loss, GPS loss and the geofence; returns the mode
+        flown from now on."""
         f = self.cfg.flight
         mode = self.mode
         if mode is Mode.OFFBOARD and not self._scenario and t - self._ob_t > f.offboard_loss_t:
@@ -87,6 +88,7 @@ class Navigator(VehicleBase):
             self._notice(Severity.WARNING, f"Failsafe: offboard setpoints lost, {to.name}")
             self._enter(to)
             mode = to
+        mode = self._manual_loss(t, mode)  # COM_RC_LOSS_T, NAV_RCL_ACT (vfc.vehicle.manual)
         if (
             f.link_loss_act is not LinkLossAction.OFF
             and self._gcs_t is not None

@@ -5,12 +5,15 @@ MODE_TYPES below, and its wire encoding in vfc.mavlink.convert.VFC_MODES (docs/a
 from __future__ import annotations
 
 from vfc.flight_types import Mode
+from vfc.vehicle.flight_modes.altitude import AltitudeMode
 from vfc.vehicle.flight_modes.base import FlightMode
 from vfc.vehicle.flight_modes.hold import HoldMode
 from vfc.vehicle.flight_modes.land import LandMode
 from vfc.vehicle.flight_modes.mission import MissionMode
 from vfc.vehicle.flight_modes.offboard import OffboardMode
+from vfc.vehicle.flight_modes.position import PositionMode
 from vfc.vehicle.flight_modes.rtl import RtlMode
+from vfc.vehicle.flight_modes.stabilized import StabilizedMode
 from vfc.vehicle.flight_modes.takeoff import TakeoffMode
 
 MODE_TYPES: tuple[type[FlightMode], ...] = (
@@ -20,6 +23,9 @@ MODE_TYPES: tuple[type[FlightMode], ...] = (
     RtlMode,
     LandMode,
     OffboardMode,
+    PositionMode,
+    AltitudeMode,
+    StabilizedMode,
 )
 
 
