@@ -342,6 +342,11 @@ class FlightConfig:
     man_tilt_max: float = _p(
         35.0, 1.0, 70.0, "deg", "Stabilized and Altitude mode: tilt at full stick", param="MPC_MAN_TILT_MAX"
     )
+    man_tilt_tau: float = _p(
+        0.2, 0.0, 2.0, "s", "Stabilized and Altitude mode: stick tilt input filter time constant (PX4: 0;"
+        " the paper's attitude loop overshoots a raw 35 deg step, docs/px4-behaviour.md)",
+        param="MC_MAN_TILT_TAU",
+    )
     man_yaw_max: float = _p(
         150.0, 0.0, 400.0, "deg/s", "manual modes: yaw rate at full yaw stick", param="MPC_MAN_Y_MAX"
     )

@@ -52,7 +52,8 @@ class AltitudeMode(ManualMode):
         self._climb(v, s, (0.0, 0.0), dtn)
         r, rv, ra = v._ref, v._ref_vel, v._ref_acc
         v._ref[0], v._ref[1], v._ref_vel[0], v._ref_vel[1] = x[X], x[Y], x[VX], x[VY]  # no x/y loop
-        acc = stick_tilt_acc(s.pitch, s.roll, yaw, math.radians(f.man_tilt_max), gp.gravity)
+        pitch, roll = self._tilt_stick(v, s, dtn)
+        acc = stick_tilt_acc(pitch, roll, yaw, math.radians(f.man_tilt_max), gp.gravity)
         thrust, roll_d, pitch_d, s_z, limited = altitude_attitude(
             x[POS], x[VEL], (r[2], rv[2], ra[2]), acc, yaw, self._dz, gp
         )

@@ -41,6 +41,15 @@ class ManualMode(FlightMode):
 
     def __init__(self) -> None:
         self._yaw_rate = 0.0  # filtered yaw rate asked, rad/s
+        self._tilt = (0.0, 0.0)  # filtered right stick (pitch, roll), MC_MAN_TILT_TAU
+
+    def _tilt_stick(self, v: VehicleBase, s: Sticks, dtn: float) -> tuple[float, float]:
+        """The right stick (pitch, roll) through MC_MAN_TILT_TAU's first-order filter (StickTiltXY and
+        mc_att_control's _man_x/y_input_filter); returns it."""
+        tau = v.cfg.flight.man_tilt_tau
+        p, r = self._tilt
+        self._tilt = (low_pass(p, s.pitch, tau, dtn), low_pass(r, s.roll, tau, dtn))
+        return self._tilt
 
     def select(self, v: VehicleBase) -> Reply | None:
         if v.armed and not v.manual_ok():
@@ -58,7 +67,7 @@ class ManualMode(FlightMode):
         return ""
 
     def enter(self, v: VehicleBase, prev: Mode) -> None:
-        self._yaw_rate = 0.0
+        self._yaw_rate, self._tilt = 0.0, (0.0, 0.0)
         x = v.plant.x
         v.sp = Setpoint((x[X], x[Y], x[Z]), x[YAW])
 

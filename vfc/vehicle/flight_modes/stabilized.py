@@ -39,7 +39,8 @@ class StabilizedMode(ManualMode):
             self._rest(v, x)
             return
         s, f, p = v.sticks(), v.cfg.flight, v.plant.params
-        roll_d, pitch_d = stick_attitude(s.pitch, s.roll, math.radians(f.man_tilt_max))
+        pitch, roll = self._tilt_stick(v, s, dtn)
+        roll_d, pitch_d = stick_attitude(pitch, roll, math.radians(f.man_tilt_max))
         v._yaw_ref = yaw = wrap_pi(v._yaw_ref - s.yaw * math.radians(f.man_yaw_max) * dtn)
         norm = throttle_thrust(s.throttle, f.manthr_min, f.thr_hover, f.thr_max)
         thrust = norm / f.thr_hover * p.mass * p.gravity  # the hover thrust is MPC_THR_HOVER of full
