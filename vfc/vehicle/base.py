@@ -100,6 +100,7 @@ class VehicleBase:
     _man_t: float
     _rcl_t: float | None
     _rcl_acted: bool
+    _rcl_from: tuple[Mode, Vec3, float] | None  # the mode (goal, goal yaw) the failsafe interrupted
     _gesture_since: dict[str, float]
     # Ground station, arming, the land detector.
     _gcs_t: float | None

@@ -93,6 +93,7 @@ class Vehicle(Parameters, Modes, Navigator, Missions, Offboard, Manual, LandDete
         self._man_t = -math.inf  # its simulated time, s
         self._rcl_t: float | None = None  # start of the manual control loss failsafe
         self._rcl_acted = False
+        self._rcl_from: tuple[Mode, tuple[float, float, float], float] | None = None
         self._gesture_since: dict[str, float] = {}
         self._gcs_t: float | None = None
         self._link_lost = False

@@ -29,10 +29,21 @@ class Manual(VehicleBase):
         if not self.manual_ok():
             self._gesture_since.clear()  # PX4 resets the gesture hysteresis while the input is lost
             if self._rcl_t is not None:
-                self._notice(Severity.INFO, "Manual control regained")
+                self._regained()
             self._rcl_t = None
         self._sticks, self._man_t = sticks, t
         self._gesture(sticks, t)
+
+    def _regained(self) -> None:
+        """Input back during the failsafe's Hold delay: the mode flown before it, with its goal, as PX4
+        returns to the user's intended mode; after the action the vehicle stays in it."""
+        came = self._rcl_from
+        if self.armed and not self._rcl_acted and self.mode is Mode.HOLD and came is not None:
+            self._notice(Severity.INFO, f"Manual control regained, back to {came[0].name}")
+            self._enter(came[0])
+            self._go(came[1], came[2])
+        else:
+            self._notice(Severity.INFO, "Manual control regained")
 
     def manual_ok(self) -> bool:
         """A manual control input newer than COM_RC_LOSS_T (PX4's ManualControlSelector: valid)."""
@@ -96,6 +107,7 @@ class Manual(VehicleBase):
                 self._rcl_acted = True
                 return mode
             now = Mode.HOLD if f.fail_act_t > 0.0 and to is not Mode.HOLD else to
+            self._rcl_from = (mode, self._goal, self._goal_yaw)
             self._notice(Severity.WARNING, f"Failsafe: manual control lost, {now.name}")
             self._enter(now)
             self._rcl_acted = now is to
