@@ -66,7 +66,8 @@ def test_one_px4_mode_table_for_vfc_and_ground():
         word = convert.px4_custom_mode(mode)
         assert gmav.mode_name(word) == mode.name
         assert convert.mode_from_px4((word >> 16) & 0xFF, (word >> 24) & 0xFF) is mode
-    assert convert.mode_from_px4(*convert.PX4_MODES["POSCTL"]) is None  # a PX4 mode vfc does not fly
+    assert convert.mode_from_px4(*convert.PX4_MODES["MANUAL"]) is None  # a PX4 mode vfc does not fly
+    assert convert.mode_from_px4(3, 1) is None  # POSCTL sub 1 is ORBIT, not Position
 
 
 def test_choices_are_enums_from_load_and_their_wire_value_is_the_index():

@@ -35,6 +35,7 @@ SAFETY_ARMED, CUSTOM_MODE_ENABLED = 128, 1
 # PX4 custom_mode (px4_custom_mode.h: main << 16 | sub << 24), as QGC's PX4CustomMode
 TAKEOFF, HOLD, MISSION, RTL, LAND = (4 << 16 | s << 24 for s in (2, 3, 4, 5, 6))
 OFFBOARD = 6 << 16
+ALTCTL, POSCTL, STABILIZED = 2 << 16, 3 << 16, 7 << 16
 ON_GROUND, IN_AIR = 1, 2  # MAV_LANDED_STATE
 NAV_WAYPOINT, NAV_TAKEOFF, DO_REPOSITION, DO_CHANGE_SPEED, ARM_DISARM = 16, 22, 192, 178, 400
 REPOSITION_CHANGE_MODE = 1  # MAV_DO_REPOSITION_FLAGS_CHANGE_MODE
@@ -377,15 +378,20 @@ def test_available_modes_as_qgc_requests_them(qgc):
             break
         index += 1
     assert [(m.custom_mode, m.standard_mode, m.mode_name) for m in modes] == [
+        (ALTCTL, 4, ""),
+        (POSCTL, 1, ""),
         (MISSION, 7, ""),
         (HOLD, 0, "Hold"),
         (RTL, 5, ""),
         (OFFBOARD, 0, "Offboard"),
+        (STABILIZED, 0, "Stabilized"),
         (TAKEOFF, 9, ""),
         (LAND, 8, ""),
     ]
     not_selectable = {m.custom_mode for m in modes if m.properties & 2}
-    assert not_selectable == {MISSION, OFFBOARD}  # no mission uploaded, no offboard setpoints
+    # no mission uploaded, no offboard setpoints, no manual control input
+    assert not_selectable == {MISSION, OFFBOARD, ALTCTL, POSCTL, STABILIZED}
+    assert {m.custom_mode for m in modes if not m.properties & 1} == {ALTCTL, POSCTL}  # not ADVANCED
     assert q.command_long(512, 435, len(modes) + 1) == DENIED  # QGC then keeps its own list
     q.set_flight_mode(LAND)  # a mode from the list, set by its custom_mode
     q.set_flight_mode(HOLD)

@@ -14,6 +14,8 @@ from vfc.vehicle import Vehicle
 
 AVAILABLE_MODES_ID, CURRENT_MODE_ID = 435, 436
 MODE_ADVANCED, MODE_NOT_USER_SELECTABLE = 1, 2  # PX4 marks every mode but Altitude and Position ADVANCED
+_BASIC = (Mode.ALTCTL, Mode.POSCTL)  # mode_util::isAdvanced: false
+_MANUAL = (Mode.ALTCTL, Mode.POSCTL, Mode.STABILIZED)  # need a manual control input
 
 
 class ModeMessages:
@@ -35,6 +37,8 @@ class ModeMessages:
         v = self.v
         if mode is Mode.OFFBOARD:
             return v.offboard_ready()
+        if mode in _MANUAL:
+            return v.manual_ok()
         return bool(v.mission) if mode is Mode.MISSION else True
 
     def available(self, index: int) -> list[Any]:
@@ -44,7 +48,9 @@ class ModeMessages:
         out = []
         for i in picked:
             mode, std, name = VFC_MODES[i - 1]
-            props = MODE_ADVANCED | (0 if self._selectable(mode) else MODE_NOT_USER_SELECTABLE)
+            props = (0 if mode in _BASIC else MODE_ADVANCED) | (
+                0 if self._selectable(mode) else MODE_NOT_USER_SELECTABLE
+            )
             out.append(
                 self._development().MAVLink_available_modes_message(
                     n, i, std, px4_custom_mode(mode), props, name.encode()

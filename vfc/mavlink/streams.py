@@ -46,6 +46,9 @@ PREARM_CHECK = 0x10000000
 # AUTO_* and OFFBOARD (mavlink_messages.cpp); tools read them (mavsummarize: "Autonomous sections").
 # Armed adds MAV_MODE_FLAG_SAFETY_ARMED (128): 29 disarmed, 157 armed.
 HEARTBEAT_BASE_MODE = 1 | 4 | 8 | 16
+# The manual modes: manual input (64) and stabilize (16), Position also guided (8), no auto (PX4's same
+# function): 89 Position, 81 Altitude and Stabilized (disarmed).
+MANUAL_BASE_MODE = {Mode.POSCTL: 1 | 64 | 16 | 8, Mode.ALTCTL: 1 | 64 | 16, Mode.STABILIZED: 1 | 64 | 16}
 MOTOR_OUTPUTS = 32768
 GPS_SENSOR = 32
 
@@ -168,7 +171,8 @@ class Telemetry:
     def heartbeat(self) -> Any:
         s = self.v.status()
         d = self.d
-        base = HEARTBEAT_BASE_MODE | (d.MAV_MODE_FLAG_SAFETY_ARMED if s.armed else 0)
+        base = MANUAL_BASE_MODE.get(s.mode, HEARTBEAT_BASE_MODE)
+        base |= d.MAV_MODE_FLAG_SAFETY_ARMED if s.armed else 0
         if s.lost or s.crashed:
             status = d.MAV_STATE_EMERGENCY
         else:
