@@ -13,6 +13,9 @@ from pathlib import Path
 import pytest
 
 from vfc import config
+from vfc.bus import schema
+from vfc.control import manual as law
+from vfc.control.position import PositionGains
 from vfc.flight_types import Mode
 from vfc.mavlink.convert import decode_sticks, px4_custom_mode
 from vfc.mavlink.testing import LiveSim
@@ -109,6 +112,57 @@ def test_manual_control_axes_decode_as_px4():
     s = decode_sticks(32767, 32767, -1000, 32767)
     assert (s.pitch, s.roll, s.throttle, s.yaw) == (0.0, 0.0, 0.5, 0.0)
     assert decode_sticks(0, 0, 0, 0).throttle == 0.0 and decode_sticks(0, 0, 1001, 0).throttle == 0.5
+
+
+def test_stick_shaping_is_px4s_expo_deadzone():
+    """expo_deadzone: zero inside the deadzone, continuous at its edge, odd, +-1 at the ends, the cubic
+    share as MPC_*_EXPO says."""
+    for e in (0.0, 0.6, 1.0):
+        for dz in (0.0, 0.1, 0.5):
+            assert law.expo_deadzone(dz * 0.99, e, dz) == 0.0
+            assert law.expo_deadzone(dz + 1e-9, e, dz) == pytest.approx(0.0, abs=1e-6)
+            assert law.expo_deadzone(1.0, e, dz) == 1.0 and law.expo_deadzone(-1.0, e, dz) == -1.0
+            assert law.expo_deadzone(-0.7, e, dz) == -law.expo_deadzone(0.7, e, dz)
+    assert law.expo_deadzone(0.5, 0.6, 0.0) == pytest.approx(0.4 * 0.5 + 0.6 * 0.125)
+    assert law.expo_deadzone(3.0, 0.6, 0.1) == 1.0  # clipped to the stick's travel
+
+
+def test_stick_maps_hit_the_parameters_at_full_stick():
+    """Full stick: MPC_VEL_MANUAL along the heading, climb MPC_Z_VEL_MAX_UP / descent _DN, the tilt
+    limited to MPC_MAN_TILT_MAX in any direction, the thrust MPC_MANTHR_MIN / hover / MPC_THR_MAX."""
+    v = law.stick_velocity(1.0, 0.0, 0.3, 10.0, 0.6, 0.1)
+    assert v == pytest.approx((10.0 * math.cos(0.3), 10.0 * math.sin(0.3)))
+    v = law.stick_velocity(1.0, 1.0, 0.0, 10.0, 0.6, 0.1)  # a corner: unit length
+    assert math.hypot(*v) == pytest.approx(10.0) and v[1] < 0.0  # forward (east) and right (south)
+    assert law.climb_rate(1.0, 3.0, 1.5, 0.6, 0.1) == 3.0 and law.climb_rate(0.0, 3.0, 1.5, 0.6, 0.1) == -1.5
+    assert law.climb_rate(0.52, 3.0, 1.5, 0.6, 0.1) == 0.0  # inside the deadzone: hold
+    tilt = math.radians(35.0)
+    assert math.hypot(*law.stick_attitude(1.0, 1.0, tilt)) == pytest.approx(tilt)
+    assert law.stick_attitude(0.5, -0.4, tilt) == pytest.approx((-0.4 * tilt, 0.5 * tilt))
+    assert [law.throttle_thrust(t, 0.08, 0.5, 1.0) for t in (0.0, 0.5, 1.0)] == pytest.approx(
+        [0.08, 0.5, 1.0]
+    )
+    ax, ay = law.stick_tilt_acc(0.0, 1.0, 0.0, tilt, 9.8)
+    assert (ax, ay) == pytest.approx((0.0, -9.8 * math.tan(tilt)))  # right of east is south
+    assert law.yaw_rate(1.0, 2.0, 0.6, 0.1) == -2.0  # stick right: clockwise, negative about ENU up
+
+
+def test_altitude_law_at_its_reference_asks_hover_and_no_tilt():
+    """At the height reference, still, no stick: the z law and the inversion give T = m g, level."""
+    g = PositionGains.from_config(CFG)
+    pos, vel = (1.0, 2.0, 5.0, 0.0), (0.0, 0.0, 0.0)
+    thrust, roll, pitch, s_z, limited = law.altitude_attitude(
+        pos, vel, (5.0, 0.0, 0.0), (0.0, 0.0), 0.4, 0.0, g
+    )
+    assert thrust == pytest.approx(g.mass * g.gravity) and roll == pitch == s_z == 0.0 and not limited
+    thrust, roll, pitch, _, _ = law.altitude_attitude(pos, vel, (5.0, 0.0, 0.0), (0.0, 3.0), 0.0, 0.0, g)
+    assert roll < 0.0 and pitch == pytest.approx(0.0, abs=1e-12)  # north of an east heading is left
+    assert thrust == pytest.approx(g.mass * math.hypot(3.0, g.gravity))
+
+
+def test_every_vehicle_mode_has_a_bus_code():
+    for mode in Mode:
+        assert schema.mode_code(mode) != schema.MODE_UNKNOWN, mode
 
 
 def test_position_mode_holds_with_centred_sticks_and_flies_at_the_stick_speed():

@@ -60,6 +60,7 @@ MODE_CODES: dict[str, int] = {
     "rtl": 6,
     "position": 7,
     "altitude": 8,
+    "stabilized": 9,
 }
 MODE_NAMES: dict[int, str] = {v: k for k, v in MODE_CODES.items()}
 MODE_UNKNOWN = 255
