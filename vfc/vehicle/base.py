@@ -10,8 +10,9 @@ from typing import TYPE_CHECKING
 from vfc.config import Config
 from vfc.control.controller import Controller
 from vfc.control.reference import Limits
-from vfc.control.setpoint import AttitudeSetpoint, Setpoint
+from vfc.control.setpoint import AttitudeSetpoint, RateSetpoint, Setpoint
 from vfc.flight_types import (
+    AttitudeTarget,
     Landed,
     MissionItem,
     Mode,
@@ -58,7 +59,8 @@ class VehicleBase:
     mission_index: int
     speed_mps: float
     sp: Setpoint
-    att_sp: AttitudeSetpoint | None  # when set, the controller follows it instead of sp (update_attitude)
+    # When set, the controller follows it instead of sp (update_attitude, or update_rates for body rates).
+    att_sp: AttitudeSetpoint | RateSetpoint | None
     gps_failed: bool
     crashed_at: float | None
     on_config: Callable[[Config], None] | None
@@ -87,7 +89,7 @@ class VehicleBase:
     _schedule: Schedule
     _scenario: bool
     # Offboard.
-    _ob: OffboardTarget | None
+    _ob: OffboardTarget | AttitudeTarget | None
     _ob_t: float
     _ob_since: float
     _ob_vel: list[float]
@@ -178,6 +180,9 @@ class VehicleBase:
         raise NotImplementedError
 
     def sticks(self) -> Sticks:
+        raise NotImplementedError
+
+    def _offboard_attitude(self, ob: AttitudeTarget) -> None:
         raise NotImplementedError
 
     def _mission_step(self, t: float, x: tuple[float, ...]) -> None:

@@ -21,8 +21,17 @@ from vfc import fence
 from vfc.config import Config
 from vfc.control.factory import make_controller
 from vfc.control.reference import NAV_DIVIDER
-from vfc.control.setpoint import AttitudeSetpoint, Setpoint
-from vfc.flight_types import Landed, MissionItem, Mode, Motors, OffboardTarget, Severity, Sticks
+from vfc.control.setpoint import AttitudeSetpoint, RateSetpoint, Setpoint
+from vfc.flight_types import (
+    AttitudeTarget,
+    Landed,
+    MissionItem,
+    Mode,
+    Motors,
+    OffboardTarget,
+    Severity,
+    Sticks,
+)
 from vfc.plant.dynamics import Plant, PlantParams
 from vfc.plant.state import YAW, State, X, Y, Z
 from vfc.vehicle.disturbances import Disturbances, Schedule
@@ -46,7 +55,14 @@ def resting_state(cfg: Config) -> State:
 class Vehicle(Parameters, Modes, Navigator, Missions, Offboard, Manual, LandDetector, Disturbances):
     """The plant, the controller and the flight logic; `tick()` advances one base tick of dt seconds."""
 
-    def __init__(self, cfg: Config, initial: State | None = None) -> None:
+    def __init__(
+        self,
+        cfg: Config,
+        initial: State | None = None,
+        on_config: Callable[[Config], None] | None = None,
+    ) -> None:
+        """initial: the start state (default: resting at the scenario's start); on_config: called with
+        every configuration the vehicle accepts (vfc run --params saves it; OSError: not saved)."""
         self.cfg = cfg
         self.dt = cfg.sim.dt
         self.plant = Plant(PlantParams.from_config(cfg), initial or resting_state(cfg))
@@ -67,7 +83,7 @@ class Vehicle(Parameters, Modes, Navigator, Missions, Offboard, Manual, LandDete
         self.speed_mps = cfg.flight.cruise_speed
         x = self.plant.x
         self.sp = Setpoint((x[X], x[Y], x[Z]), x[YAW])
-        self.att_sp: AttitudeSetpoint | None = None  # set by a mode that flies an attitude (else None)
+        self.att_sp: AttitudeSetpoint | RateSetpoint | None = None  # set by a mode that flies one
         self._ref = [x[X], x[Y], x[Z]]
         self._ref_vel = [0.0, 0.0, 0.0]
         self._ref_acc = (0.0, 0.0, 0.0)  # the reference's acceleration, m/s^2 (for the jerk limit)
@@ -81,7 +97,7 @@ class Vehicle(Parameters, Modes, Navigator, Missions, Offboard, Manual, LandDete
         self._gps_failsafe = False
         self._schedule = Schedule()
         self._scenario = False
-        self._ob: OffboardTarget | None = None
+        self._ob: OffboardTarget | AttitudeTarget | None = None
         self._ob_t = -math.inf  # time of the last offboard setpoint
         self._ob_since = math.inf  # start of the current unbroken stream
         self._ob_vel = [0.0, 0.0, 0.0]  # integrated reference velocity (acceleration-only setpoints)
@@ -106,8 +122,7 @@ class Vehicle(Parameters, Modes, Navigator, Missions, Offboard, Manual, LandDete
         self._takeoff_z = cfg.flight.takeoff_alt  # the altitude Takeoff mode climbs to when armed
         self._throttled: dict[str, float] = {}
         self._status: VehicleStatus | None = None
-        # Called with every accepted configuration before set_config returns (vfc run persists it).
-        self.on_config: Callable[[Config], None] | None = None
+        self.on_config = on_config
         self.crashed_at: float | None = None  # time the vehicle flipped (reported until a forced arm)
         self._set_plant_constants()
 
@@ -127,7 +142,9 @@ class Vehicle(Parameters, Modes, Navigator, Missions, Offboard, Manual, LandDete
         m = self.motors
         if m is Motors.FLY:
             att = self.att_sp
-            if att is not None:  # a mode that asks an attitude and thrust (no position loop)
+            if isinstance(att, RateSetpoint):  # body rates and thrust (offboard): the rate law
+                tau = self.ctrl.update_rates(self.plant.x, att, dt)
+            elif att is not None:  # a mode that asks an attitude and thrust (no position loop)
                 tau = self.ctrl.update_attitude(self.plant.x, att, dt)
             else:
                 sp = self.sp
