@@ -28,8 +28,8 @@ class Manual(VehicleBase):
         t = self.t
         if not self.manual_ok():
             self._gesture_since.clear()  # PX4 resets the gesture hysteresis while the input is lost
-            if self._rcl_t is not None:
-                self._regained()
+            if self._rcl_t is not None and self.armed and self._rcl_t >= self._arm_t:
+                self._regained()  # (a failsafe of an earlier flight is forgotten silently)
             self._rcl_t = None
         self._sticks, self._man_t = sticks, t
         self._gesture(sticks, t)
@@ -38,7 +38,7 @@ class Manual(VehicleBase):
         """Input back during the failsafe's Hold delay: the mode flown before it, with its goal, as PX4
         returns to the user's intended mode; after the action the vehicle stays in it."""
         came = self._rcl_from
-        if self.armed and not self._rcl_acted and self.mode is Mode.HOLD and came is not None:
+        if not self._rcl_acted and self.mode is Mode.HOLD and came is not None:
             self._notice(Severity.INFO, f"Manual control regained, back to {came[0].name}")
             self._enter(came[0])
             self._go(came[1], came[2])
