@@ -326,3 +326,53 @@ def test_manual_modes_need_manual_input_and_the_stick_gesture_arms_and_disarms()
         js.sending = False
         js.fly(1.0)
         assert _mode(sim, js, Mode.POSCTL) == DENIED  # armed: needs a fresh input
+
+
+def test_input_back_during_the_hold_delay_returns_to_position_mode():
+    """PX4's user intention: the sticks come back before COM_FAIL_ACT_T runs out: Position again."""
+    with LiveSim(CFG) as sim:
+        js = Joystick(sim)
+        _take_off(sim, js)
+        js.sending = False
+        sim.wait("STATUSTEXT", lambda m: "manual control lost, HOLD" in m.text, 2.0, each=js)
+        js.fly(1.0)
+        js.sending = True
+        sim.wait("STATUSTEXT", lambda m: "back to POSCTL" in m.text, 1.0, each=js)
+        js.fly(F.fail_act_t)
+        assert sim.vehicle.mode is Mode.POSCTL and _heartbeat_mode(sim, js) == px4_custom_mode(Mode.POSCTL)
+
+
+@pytest.mark.parametrize(
+    ("changes", "mode", "then"),
+    [
+        ({}, Mode.HOLD, Mode.RTL),  # COM_RCL_EXCEPT 0: Hold loses the sticks too, and returns
+        ({"COM_RCL_EXCEPT": 2}, Mode.HOLD, Mode.HOLD),  # bit 1: Hold (and Takeoff) excepted
+        ({"NAV_RCL_ACT": "off"}, Mode.POSCTL, Mode.POSCTL),  # off: centred sticks, it holds
+        ({"NAV_RCL_ACT": "land", "COM_FAIL_ACT_T": 0.0}, Mode.POSCTL, Mode.LAND),  # no delay: Land
+    ],
+)
+def test_manual_control_loss_follows_com_rcl_except_nav_rcl_act_and_com_fail_act_t(changes, mode, then):
+    cfg = CFG
+    for name, value in changes.items():
+        cfg = config.with_value(cfg, name, value)
+    with LiveSim(cfg) as sim:
+        js = Joystick(sim)
+        _take_off(sim, js)
+        if mode is Mode.HOLD:
+            assert sim.command(DO_SET_MODE, 1, 4, 3).result == ACCEPTED
+        js.sending = False
+        js.fly(F.rc_loss_t + cfg.flight.fail_act_t + 0.5)
+        assert sim.vehicle.mode is then
+        if then is Mode.POSCTL:
+            hor, ver = _drift(sim, js, 3.0)
+            assert hor < HOLD_M and ver < HOLD_M
+
+
+def test_manual_control_for_another_system_is_ignored():
+    with LiveSim(CFG) as sim:
+        sim.mav.manual_control_send(2, 0, 0, 500, 0, 0)  # target system 2
+        sim.run(0.1)
+        assert not sim.vehicle.manual_ok()
+        sim.mav.manual_control_send(0, 0, 0, 500, 0, 0)  # 0: every system
+        sim.run(0.1)
+        assert sim.vehicle.manual_ok()
