@@ -22,16 +22,7 @@ from vfc.config import Config
 from vfc.control.factory import make_controller
 from vfc.control.reference import NAV_DIVIDER
 from vfc.control.setpoint import AttitudeSetpoint, RateSetpoint, Setpoint
-from vfc.flight_types import (
-    AttitudeTarget,
-    Landed,
-    MissionItem,
-    Mode,
-    Motors,
-    OffboardTarget,
-    Severity,
-    Sticks,
-)
+from vfc.flight_types import AttitudeTarget, Landed, MissionItem, Mode, Motors, OffboardTarget, Severity
 from vfc.plant.dynamics import Plant, PlantParams
 from vfc.plant.state import YAW, State, X, Y, Z
 from vfc.vehicle.disturbances import Disturbances, Schedule
@@ -105,11 +96,11 @@ class Vehicle(Parameters, Modes, Navigator, Missions, Offboard, Manual, LandDete
         self._off = (0.0, 0.0, 0.0)  # shaped reference - offboard goal, m (NAV_SP_SHAPE)
         self._off_v = (0.0, 0.0, 0.0)  # its rate, m/s
         self._off_a = (0.0, 0.0, 0.0)  # and its acceleration, m/s^2
-        self._sticks: Sticks | None = None  # the last manual control input (vfc.vehicle.manual)
+        self._sticks = None  # the last manual control input (vfc.vehicle.manual)
         self._man_t = -math.inf  # its simulated time, s
         self._rcl_t: float | None = None  # start of the manual control loss failsafe
         self._rcl_acted = False
-        self._rcl_from: tuple[Mode, tuple[float, float, float], float] | None = None
+        self._rcl_from = None  # the mode the failsafe interrupted, its goal and goal yaw
         self._gesture_since: dict[str, float] = {}
         self._gcs_t: float | None = None
         self._link_lost = False
