@@ -67,7 +67,8 @@ def test_one_px4_mode_table_for_vfc_and_ground():
         assert gmav.mode_name(word) == mode.name
         back = convert.mode_from_px4((word >> 16) & 0xFF, (word >> 24) & 0xFF)
         assert (back is mode) is (mode not in convert.COMMAND_ONLY)
-    assert convert.mode_from_px4(*convert.PX4_MODES["POSCTL"]) is None  # a PX4 mode vfc does not fly
+    assert convert.mode_from_px4(*convert.PX4_MODES["MANUAL"]) is None  # a PX4 mode vfc does not fly
+    assert convert.mode_from_px4(3, 1) is Mode.POSCTL  # PX4's Commander: POSCTL sub 1 (ORBIT) is Position
 
 
 def test_choices_are_enums_from_load_and_their_wire_value_is_the_index():

@@ -18,7 +18,7 @@ from vfc.config import Config
 from vfc.errors import VfcError
 from vfc.flight_types import AttitudeTarget, OffboardTarget, Severity
 from vfc.mavlink import commands, offboard, pymav
-from vfc.mavlink.convert import Geo, thrust_max_n
+from vfc.mavlink.convert import Geo, decode_sticks, thrust_max_n
 from vfc.mavlink.links import Channel, open_link
 from vfc.mavlink.missions import MissionService
 from vfc.mavlink.params import ParamService
@@ -111,6 +111,7 @@ class Autopilot:
             "SET_POSITION_TARGET_LOCAL_NED": self._setpoint_local,
             "SET_POSITION_TARGET_GLOBAL_INT": self._setpoint_global,
             "SET_ATTITUDE_TARGET": self._attitude_target,
+            "MANUAL_CONTROL": self._manual_control,
             "TIMESYNC": self._timesync,
             "PING": self._ping,
             "FILE_TRANSFER_PROTOCOL": self._ftp,
@@ -286,6 +287,10 @@ class Autopilot:
             self.statustext(Severity.WARNING, f"Setpoint ignored: {target}", throttle_s=1.0)
             return
         self.vehicle.offboard_setpoint(target)  # refusals come back as (throttled) notices
+
+    def _manual_control(self, ch: Channel, m: Message) -> None:
+        if m.target in (0, self.sysid):  # PX4: target 0 or this system
+            self.vehicle.manual_input(decode_sticks(m.x, m.y, m.z, m.r))
 
     def _timesync(self, ch: Channel, m: Message) -> None:
         if m.tc1 == 0:

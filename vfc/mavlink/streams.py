@@ -53,9 +53,14 @@ PREARM_CHECK = 0x10000000
 # AUTO_* and OFFBOARD (mavlink_messages.cpp); tools read them (mavsummarize: "Autonomous sections").
 # Armed adds MAV_MODE_FLAG_SAFETY_ARMED (128): 29 disarmed, 157 armed.
 HEARTBEAT_BASE_MODE = 1 | 4 | 8 | 16
-# PX4's flags for its position-controlled manual modes: custom (1), guided (8), stabilize (16) and manual
-# input (64), no auto (NAVIGATION_STATE_ORBIT in get_mavlink_navigation_mode).
-BASE_MODE_OF: dict[Mode, int] = {Mode.ORBIT: 1 | 8 | 16 | 64}
+# PX4's base_mode flags of the modes that are not AUTO (get_mavlink_navigation_mode): custom (1),
+# guided (8), stabilize (16), manual input (64): 89 Position and Orbit, 81 Altitude and Stabilized.
+BASE_MODE_OF: dict[Mode, int] = {
+    Mode.ORBIT: 1 | 8 | 16 | 64,
+    Mode.POSCTL: 1 | 8 | 16 | 64,
+    Mode.ALTCTL: 1 | 16 | 64,
+    Mode.STABILIZED: 1 | 16 | 64,
+}
 MOTOR_OUTPUTS = 32768
 GPS_SENSOR = 32
 

@@ -21,6 +21,7 @@ from vfc.flight_types import (
     Reply,
     Result,
     Severity,
+    Sticks,
 )
 from vfc.plant.dynamics import Plant
 
@@ -96,6 +97,13 @@ class VehicleBase:
     _off: Vec3
     _off_v: Vec3
     _off_a: Vec3
+    # Manual control (vfc.vehicle.manual): the last sticks, their time, the loss failsafe, the gesture.
+    _sticks: Sticks | None
+    _man_t: float
+    _rcl_t: float | None
+    _rcl_acted: bool
+    _rcl_from: tuple[Mode, Vec3, float] | None  # the mode (goal, goal yaw) the failsafe interrupted
+    _gesture_since: dict[str, float]
     # Ground station, arming, the land detector.
     _gcs_t: float | None
     _link_lost: bool
@@ -166,6 +174,15 @@ class VehicleBase:
         raise NotImplementedError
 
     def _offboard_sp(self, dtn: float) -> None:
+        raise NotImplementedError
+
+    def _manual_loss(self, t: float, mode: Mode) -> Mode:
+        raise NotImplementedError
+
+    def manual_ok(self) -> bool:
+        raise NotImplementedError
+
+    def sticks(self) -> Sticks:
         raise NotImplementedError
 
     def _offboard_attitude(self, ob: AttitudeTarget) -> None:
