@@ -1,16 +1,19 @@
-"""Offline simulation of a scenario: the plant and the cascade stepped at the base tick, rows buffered."""
+"""Offline simulation of a scenario: the whole flight in the compiled loop (vfc.core.entry.fly) into a
+preallocated telemetry array; SCN_SHAPE's navigator (vfc.scenario.ShapedStep) runs here between its ticks."""
 
 from __future__ import annotations
 
-import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from vfc.config import Config
-from vfc.control.factory import make_controller
-from vfc.plant.dynamics import Plant, PlantParams
-from vfc.plant.state import PITCH, ROLL, W1, W2, W3, W4, YAW, X, Y, Z
-from vfc.scenario import NAV_DIVIDER, Scenario, ShapedStep
+from vfc.core.entry import flight_arrays, fly, warm
+from vfc.core.layout import ROW_EULER_D, S_BAD, S_LOST_AT, SP_ACC, SP_POS, SP_VEL, SP_YAW
+from vfc.plant.state import Z
+from vfc.scenario import NAV_DIVIDER, ShapedStep
 
 COLUMNS = (
     "t",
@@ -44,15 +47,18 @@ class SimResult:
     """One row per base tick (ENU world, SI): the state at t and the torques commanded/applied from t."""
 
     columns: tuple[str, ...]
-    rows: list[tuple[float, ...]]
+    rows: list[tuple[float, ...]]  # the table's rows as tuples of floats
     nonfinite_ticks: int  # ticks whose command was not finite and was replaced by the last good one
     lost_at_s: float | None  # when the plant diverged (state frozen from then on), None if never
     # Per row, the attitude the controller asked for (roll_d, pitch_d, yaw_d), rad, for the plots; None
     # for a controller that does not say (not in telemetry.csv: the batch simulator has no such rows).
     euler_d: list[tuple[float, float, float]] | None = None
+    table: np.ndarray | None = None  # the same rows as one (rows, len(columns)) float array
 
     def column(self, name: str) -> list[float]:
         i = self.columns.index(name)
+        if self.table is not None:
+            return self.table[:, i].tolist()
         return [r[i] for r in self.rows]
 
     def write_csv(self, path: Path) -> None:
@@ -73,54 +79,81 @@ def simulate(cfg: Config, duration: float | None = None, model: Config | None = 
     dt = cfg.sim.dt
     duration = cfg.sim.duration if duration is None else duration
     steps = round(duration / dt)
+    warm()
+    a = flight_arrays(1, steps + 1)
+    load_vehicle(a, 0, cfg, model)
+    shaper = ShapedStep.from_config(cfg) if cfg.scenario.shape else None
+    fly_shaped(a, [shaper], steps, dt, fly)
+    table = a["out"][:, :, 0]
+    st = a["st"][0]
+    lost = float(st[S_LOST_AT])
+    cols = table[:, : len(COLUMNS)]
+    return SimResult(
+        COLUMNS,
+        list(map(tuple, cols.tolist())),
+        int(st[S_BAD]),
+        None if lost != lost else lost,
+        list(map(tuple, table[:, ROW_EULER_D : ROW_EULER_D + 3].tolist())),
+        cols,
+    )
+
+
+def load_vehicle(a: dict[str, np.ndarray], i: int, cfg: Config, model: Config | None = None) -> None:
+    """Vehicle i of flight arrays a (vfc.core.entry.flight_arrays) set up for cfg's scenario: initial
+    state, the controller built from `model` (default cfg) and started there, plant constants calm and
+    during the pulse, the pulse times, the setpoint and the goal the rows report."""
+    from vfc.control.factory import make_controller
+    from vfc.plant.dynamics import PlantParams, plant_constants
+    from vfc.scenario import Scenario
+
     scn = Scenario.from_config(cfg)
-    plant = Plant(PlantParams.from_config(cfg), scn.initial)
-    ctrl = make_controller(cfg if model is None else model, plant.x)
-    sp = nav_sp = scn.setpoint
-    xd, yd, zd = sp.pos_enu_m  # the rows give the goal, shaped or not (the metrics are about it)
-    shaper = ShapedStep.from_config(cfg) if scn.shape else None
-    yaw_d = sp.yaw_rad
-    calm, pulse = scn.calm, scn.pulse
-    t_on, t_off = scn.pulse_start_s, scn.pulse_end_s
-    plant.set_disturbance(calm)
-    active = False
-    rows: list[tuple[float, ...]] = []
-    append = rows.append
-    last_good = (0.0, 0.0, 0.0, 0.0)
-    bad = 0
-    isfinite = math.isfinite
-    euler_d: list[tuple[float, float, float]] | None = [] if hasattr(ctrl, "euler_d") else None
-    for k in range(steps + 1):
-        t = k * dt
-        on = t_on <= t < t_off
-        if on is not active:
-            plant.set_disturbance(pulse if on else calm)
-            active = on
-        x = plant.x
-        if shaper is not None:  # SCN_SHAPE: the navigator's setpoint every NAV_DIVIDER ticks, followed
-            j = k % NAV_DIVIDER
-            if j == 0:
-                sp = nav_sp = shaper.setpoint(x[Z])
-            elif nav_sp.moving:
-                sp = nav_sp.ahead(j * dt)
-        tau = ctrl.update(x, sp, dt)
-        if euler_d is not None:
-            euler_d.append(ctrl.euler_d)
-        if not (isfinite(tau[0]) and isfinite(tau[1]) and isfinite(tau[2]) and isfinite(tau[3])):
-            tau, bad = last_good, bad + 1  # NaN never reaches the plant
-        else:
-            last_good = tau
-        if k < steps:
-            plant.step(tau, dt)
-            ta = plant.tau_applied
-        else:
-            ta = _sat4(tau, plant.params.tau_b, plant.params.tau_h)
-        append(
-            (t, x[X], x[Y], x[Z], xd, yd, zd, x[ROLL], x[PITCH], x[YAW], yaw_d,
-             x[W1], x[W2], x[W3], x[W4], *tau, *ta)
-        )  # fmt: skip
-    return SimResult(COLUMNS, rows, bad, plant.lost_at, euler_d)
+    p = PlantParams.from_config(cfg)
+    x0 = scn.initial.to_vector()
+    a["xs"][i] = x0
+    ctrl = make_controller(cfg if model is None else model, tuple(x0))
+    a["cs"][i] = ctrl.c
+    a["gs"][i] = ctrl.g
+    a["calm"][i] = plant_constants(p, scn.calm)
+    a["pulse"][i] = plant_constants(p, scn.pulse)
+    a["t_on"][i], a["t_off"][i] = scn.pulse_start_s, scn.pulse_end_s
+    sp = scn.setpoint
+    set_setpoint(a["sps"][i, 0], sp.pos_enu_m, sp.vel_enu_mps, sp.acc_enu_mps2, sp.yaw_rad)
+    a["goal"][i] = (*sp.pos_enu_m, sp.yaw_rad)
+    a["st"][i, S_LOST_AT] = np.nan
 
 
-def _sat4(tau: tuple[float, ...], lo: float, hi: float) -> tuple[float, ...]:
-    return tuple(min(max(v, lo), hi) for v in tau)
+def set_setpoint(v: np.ndarray, pos, vel, acc, yaw: float) -> None:
+    """A setpoint vector (vfc.core.layout SP_*) from its parts."""
+    v[SP_POS : SP_POS + 3] = pos
+    v[SP_VEL : SP_VEL + 3] = vel
+    v[SP_ACC : SP_ACC + 3] = acc
+    v[SP_YAW] = yaw
+
+
+def fly_shaped(a: dict[str, np.ndarray], shapers: Sequence[ShapedStep | None], steps: int, dt: float,
+               loop, block: int | None = None, r0: int = 0, k_end: int | None = None, k_start: int = 0) -> None:
+    """Ticks [k_start, k_end) (default all steps + 1) of the vehicles of a by `loop` (fly or
+    fly_parallel); while a shaped vehicle's navigator still moves (not settled), in stretches of
+    NAV_DIVIDER ticks with its setpoint set here at each navigator tick from the state reached; else
+    in stretches of `block` ticks (default: all at once). Rows go to out[:, k - r0]."""
+    from vfc.core.entry import ARGS
+
+    args = tuple(a[k] for k in ARGS)
+    k, end = k_start, steps + 1 if k_end is None else k_end
+    active = [i for i, s in enumerate(shapers) if s is not None]
+    while k < end:
+        if active and k % NAV_DIVIDER == 0:
+            xs, sps = a["xs"], a["sps"]
+            for i in active:
+                ref, vel, acc = shapers[i].nav(float(xs[i, Z]))
+                sps[i, 0, SP_POS : SP_POS + 3] = ref
+                sps[i, 0, SP_VEL : SP_VEL + 3] = vel
+                sps[i, 0, SP_ACC : SP_ACC + 3] = acc
+            active = [i for i in active if not shapers[i].settled]
+            stop = min(end, k + NAV_DIVIDER)
+        elif active:
+            stop = min(end, k + NAV_DIVIDER - k % NAV_DIVIDER)
+        else:
+            stop = end if block is None else min(end, k + block)
+        loop(k, stop, r0, steps, dt, *args)
+        k = stop

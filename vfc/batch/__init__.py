@@ -1,7 +1,6 @@
-"""N vehicles at once as numpy arrays: the plant, the cascade and the metrics of the float path, mirrored.
-
-Each vehicle's column is bit-for-bit what `vfc.sim.simulate` gives for its config (tests/test_batch.py).
-"""
+"""N vehicles at once: the compiled flight core (vfc.core) over every vehicle, and the Table 3 metrics
+accumulated online (metrics.py). Each vehicle flies the same compiled tick as `vfc.sim.simulate`
+(tests/test_batch.py checks batch == sequential anyway)."""
 
 from vfc.batch.sim import BatchResult, simulate_batch
 

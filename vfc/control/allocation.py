@@ -6,8 +6,8 @@ import math
 from dataclasses import dataclass
 
 from vfc.config import Config
-
-_sqrt = math.sqrt
+from vfc.core.layout import AL_INV_2LB, AL_INV_4B, AL_INV_4KM, AL_WSQ_MAX
+from vfc.jit import jit
 
 
 @dataclass(frozen=True, slots=True)
@@ -37,47 +37,76 @@ def rotor_speed_cap(km: float, cv: float, tau_h: float, omega_margin: float) -> 
     return max_rotor_speed(km, cv, tau_h) * omega_margin
 
 
-def allocate(
-    thrust: float, t1: float, t2: float, t3: float, a: Allocation
-) -> tuple[float, float, float, float]:
+@jit
+def _min(a: float, b: float) -> float:
+    """Python's min(a, b): a unless b < a (so NaN and signed zeros behave as in the float path)."""
+    return b if b < a else a
+
+
+@jit
+def _max(a: float, b: float) -> float:
+    """Python's max(a, b): a unless b > a."""
+    return b if b > a else a
+
+
+@jit
+def _yaw_room(ky: float, base: float, yw: float, top: float) -> float:
+    """The largest yaw share ky that keeps one rotor's base + ky yw within [0, top]."""
+    if yw > 0.0 and base + yw > top:
+        return _min(ky, (top - base) / yw)
+    if yw < 0.0 and base + yw < 0.0:
+        return _min(ky, -base / yw)
+    return ky
+
+
+@jit
+def allocate(thrust: float, t1: float, t2: float, t3: float, g, o: int) -> tuple[float, float, float, float]:
     """Squared speeds w_i^2 = M^-1 [T, tau]; if any leaves [0, w_max^2], keep roll/pitch first, then
-    move the collective, then scale yaw down; returns the rotor speed setpoints w_d,i in rad/s."""
-    top = a.wsq_max
-    c = thrust * a.inv_4b
-    r = t1 * a.inv_2lb
-    p = t2 * a.inv_2lb
-    y = t3 * a.inv_4km
+    move the collective, then scale yaw down; returns the rotor speed setpoints w_d,i in rad/s.
+    g[o:] is a packed Allocation."""
+    top = g[o + AL_WSQ_MAX]
+    c = thrust * g[o + AL_INV_4B]
+    r = t1 * g[o + AL_INV_2LB]
+    p = t2 * g[o + AL_INV_2LB]
+    y = t3 * g[o + AL_INV_4KM]
     q1, q2, q3, q4 = c - p - y, c - r + y, c + p - y, c + r + y
     if 0.0 <= q1 <= top and 0.0 <= q2 <= top and 0.0 <= q3 <= top and 0.0 <= q4 <= top:
-        return (_sqrt(q1), _sqrt(q2), _sqrt(q3), _sqrt(q4))
-    rp: tuple[float, ...] = (-p, -r, p, r)  # roll/pitch share of each rotor
-    yw: tuple[float, ...] = (-y, y, -y, y)  # yaw share
-    lo, hi = min(rp), max(rp)
+        return (math.sqrt(q1), math.sqrt(q2), math.sqrt(q3), math.sqrt(q4))
+    r1, r2, r3, r4 = -p, -r, p, r  # roll/pitch share of each rotor
+    y1, y2, y3, y4 = -y, y, -y, y  # yaw share
+    lo = _min(_min(_min(r1, r2), r3), r4)
+    hi = _max(_max(_max(r1, r2), r3), r4)
     if hi - lo > top:  # roll/pitch alone do not fit: scale them, no yaw
         k = top / (hi - lo)
-        rp = tuple(v * k for v in rp)
+        r1, r2, r3, r4 = r1 * k, r2 * k, r3 * k, r4 * k
         lo, hi = lo * k, hi * k
-        yw = (0.0, 0.0, 0.0, 0.0)
-    c = min(max(c, -lo), top - hi)  # collective moved as little as keeps roll/pitch whole
-    ky = 1.0
-    for i in range(4):  # largest yaw share that still fits every rotor
-        base = c + rp[i]
-        if yw[i] > 0.0 and base + yw[i] > top:
-            ky = min(ky, (top - base) / yw[i])
-        elif yw[i] < 0.0 and base + yw[i] < 0.0:
-            ky = min(ky, -base / yw[i])
-    ky = max(ky, 0.0)
-    out = [min(max(c + rp[i] + ky * yw[i], 0.0), top) for i in range(4)]
-    return (_sqrt(out[0]), _sqrt(out[1]), _sqrt(out[2]), _sqrt(out[3]))
+        y1 = y2 = y3 = y4 = 0.0
+    c = _min(_max(c, -lo), top - hi)  # collective moved as little as keeps roll/pitch whole
+    ky = 1.0  # largest yaw share that still fits every rotor
+    ky = _yaw_room(ky, c + r1, y1, top)
+    ky = _yaw_room(ky, c + r2, y2, top)
+    ky = _yaw_room(ky, c + r3, y3, top)
+    ky = _yaw_room(ky, c + r4, y4, top)
+    ky = _max(ky, 0.0)
+    return (
+        math.sqrt(_min(_max(c + r1 + ky * y1, 0.0), top)),
+        math.sqrt(_min(_max(c + r2 + ky * y2, 0.0), top)),
+        math.sqrt(_min(_max(c + r3 + ky * y3, 0.0), top)),
+        math.sqrt(_min(_max(c + r4 + ky * y4, 0.0), top)),
+    )
 
 
-def allocate_clip(thrust: float, t1: float, t2: float, t3: float, a: Allocation
-                  ) -> tuple[float, float, float, float]:
+@jit
+def allocate_clip(thrust: float, t1: float, t2: float, t3: float, g, o: int) -> tuple[float, float, float, float]:
     """The naive alternative (PAPER-NOTES 8): the exact inverse mixer, each w_i^2 clipped to [0, w_max^2]."""
-    top = a.wsq_max
-    c = thrust * a.inv_4b
-    r = t1 * a.inv_2lb
-    p = t2 * a.inv_2lb
-    y = t3 * a.inv_4km
-    q = (c - p - y, c - r + y, c + p - y, c + r + y)
-    return tuple(_sqrt(min(max(v, 0.0), top)) for v in q)  # type: ignore[return-value]
+    top = g[o + AL_WSQ_MAX]
+    c = thrust * g[o + AL_INV_4B]
+    r = t1 * g[o + AL_INV_2LB]
+    p = t2 * g[o + AL_INV_2LB]
+    y = t3 * g[o + AL_INV_4KM]
+    return (
+        math.sqrt(_min(_max(c - p - y, 0.0), top)),
+        math.sqrt(_min(_max(c - r + y, 0.0), top)),
+        math.sqrt(_min(_max(c + p - y, 0.0), top)),
+        math.sqrt(_min(_max(c + r + y, 0.0), top)),
+    )

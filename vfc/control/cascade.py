@@ -1,24 +1,28 @@
 """The three-loop cascade of the paper: position -> thrust/attitude inversion -> attitude -> allocation
--> rotor speed loop. Holds only the controllers' own states (adaptive estimates, filters, observers);
-the laws themselves are the pure functions of the sibling modules.
+-> rotor speed loop. `nftsm_tick` is one compiled tick of all three loops over the packed gains and the
+controller state vector (vfc.core.layout); the laws themselves are the sibling modules' functions.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 
 from vfc.choices import AllocationKind
 from vfc.config import Config
 from vfc.control.allocation import Allocation, allocate, allocate_clip
-from vfc.control.attitude import AttitudeGains, attitude_law
+from vfc.control.attitude import AttitudeGains, attitude_law, wrap_pi_c
+from vfc.control.controller import CompiledController
 from vfc.control.filters import first_order, second_order
 from vfc.control.position import PositionGains, adapt, invert_thrust, position_law
 from vfc.control.rotor import RotorGains, rotor_law
-from vfc.control.setpoint import Setpoint
-from vfc.numeric import wrap_pi
-from vfc.plant.state import EULER, POS, RATE, ROTORS, VEL
+from vfc.core.layout import (
+    A_AXES, C_ATT_A, C_ATT_V, C_ATT_X, C_D1, C_D2, C_EULER_D, C_INTEG, C_TAU, C_THRUST, C_TORQUE_D, C_WD,
+    C_WF, C_Z, G_ALLOC, G_ATT, G_ATT_WN, G_ATT_ZETA, G_CLIP, G_DT, G_FF, G_POS, G_ROT, G_ROTOR_K,
+    G_ROTOR_TAU, KIND_NFTSM, P_ANTIWINDUP, P_AXES, SP_ACC, SP_POS, SP_VEL, SP_YAW, gains_vector,
+)  # fmt: skip
+from vfc.jit import jit
+from vfc.plant.state import P, Q, R, ROLL, W1, W2, W3, W4, X, Y, YAW, Z, PITCH, VX, VY, VZ
 
 
 @dataclass(frozen=True, slots=True)
@@ -35,11 +39,16 @@ class Gains:
     dt: float  # the base tick these gains were built for, s
     rotor_k: float  # 1 - exp(-dt / rotor_tau), the omega_d filter's discrete gain at dt
     feedforward: bool  # pass the filters' derivatives on (False: zero, for the study of gap 7)
-    allocate: Callable[..., tuple[float, float, float, float]]  # allocate or allocate_clip (gap 8)
+    clip: bool  # allocate_clip instead of allocate (torque priority) (gap 8)
 
     def filter_gain(self, dt: float) -> float:
         """The omega_d filter's discrete gain for this dt (precomputed for the configured tick)."""
         return self.rotor_k if dt == self.dt else 1.0 - math.exp(-dt / self.rotor_tau)
+
+    def packed(self):
+        """The gains vector nftsm_tick reads (vfc.core.layout)."""
+        header = (self.dt, self.rotor_tau, self.rotor_k, self.feedforward, self.clip, self.att_wn, self.att_zeta)
+        return gains_vector(KIND_NFTSM, header, self.pos, self.att, self.rot, self.alloc)
 
     @classmethod
     def from_config(cls, cfg: Config) -> Gains:
@@ -55,79 +64,85 @@ class Gains:
             cfg.sim.dt,
             1.0 - math.exp(-cfg.sim.dt / c.rotor_filter_tau),
             c.feedforward,
-            allocate if c.allocation == AllocationKind.PRIORITY else allocate_clip,
+            c.allocation == AllocationKind.CLIP,
         )
 
 
-_ZERO3 = (0.0, 0.0, 0.0)
+@jit
+def rotor_loops(x, thrust: float, t1: float, t2: float, t3: float, c, g, dt: float) -> None:
+    """Allocation (inverse mixer) and the four rotor speed loops with their observers, both controllers'
+    last stage: w_d from (T, tau_a), filtered (w_d' fed forward unless CTL_FF is off), tau_i into c."""
+    if g[G_CLIP] != 0.0:
+        w1d, w2d, w3d, w4d = allocate_clip(thrust, t1, t2, t3, g, G_ALLOC)
+    else:
+        w1d, w2d, w3d, w4d = allocate(thrust, t1, t2, t3, g, G_ALLOC)
+    tf = g[G_ROTOR_TAU]
+    k = g[G_ROTOR_K] if dt == g[G_DT] else 1.0 - math.exp(-dt / tf)
+    f1, d1 = first_order(c[C_WF], w1d, tf, k)
+    f2, d2 = first_order(c[C_WF + 1], w2d, tf, k)
+    f3, d3 = first_order(c[C_WF + 2], w3d, tf, k)
+    f4, d4 = first_order(c[C_WF + 3], w4d, tf, k)
+    if g[G_FF] == 0.0:
+        d1 = d2 = d3 = d4 = 0.0
+    i, z = C_INTEG, C_Z
+    c1, c[i], c[z] = rotor_law(x[W1], f1, d1, c[i], c[z], g, G_ROT, dt)
+    c2, c[i + 1], c[z + 1] = rotor_law(x[W2], f2, d2, c[i + 1], c[z + 1], g, G_ROT, dt)
+    c3, c[i + 2], c[z + 2] = rotor_law(x[W3], f3, d3, c[i + 2], c[z + 2], g, G_ROT, dt)
+    c4, c[i + 3], c[z + 3] = rotor_law(x[W4], f4, d4, c[i + 3], c[z + 3], g, G_ROT, dt)
+    c[C_WF], c[C_WF + 1], c[C_WF + 2], c[C_WF + 3] = f1, f2, f3, f4
+    c[C_WD], c[C_WD + 1], c[C_WD + 2], c[C_WD + 3] = w1d, w2d, w3d, w4d
+    c[C_TAU], c[C_TAU + 1], c[C_TAU + 2], c[C_TAU + 3] = c1, c2, c3, c4
+    c[C_THRUST] = thrust
+    c[C_TORQUE_D], c[C_TORQUE_D + 1], c[C_TORQUE_D + 2] = t1, t2, t3
 
 
-class Cascade:
-    """Controller state plus one `update` per base tick; all three loops run every tick."""
+@jit
+def nftsm_tick(x, sp, c, g, dt: float) -> None:
+    """One tick of all three loops at state x (vfc.plant.state) toward setpoint sp (layout SP_*);
+    updates the controller state c (layout C_*), the commanded motor torques (before sat) at C_TAU."""
+    # Position loop (paper: u_1 law, d_hat_1' = r_1 s_1), then u1 -> (T, phi_d, theta_d).
+    pos, vel = (x[X], x[Y], x[Z]), (x[VX], x[VY], x[VZ])
+    yaw = sp[SP_YAW]
+    d1 = (c[C_D1], c[C_D1 + 1], c[C_D1 + 2])
+    pd = (sp[SP_POS], sp[SP_POS + 1], sp[SP_POS + 2])
+    vd = (sp[SP_VEL], sp[SP_VEL + 1], sp[SP_VEL + 2])
+    ad = (sp[SP_ACC], sp[SP_ACC + 1], sp[SP_ACC + 2])
+    u1, s1 = position_law(pos, vel, pd, vd, ad, d1, g, G_POS)
+    thrust, roll_d, pitch_d, limited = invert_thrust(u1, yaw, g, G_POS)
+    if not (limited and g[G_POS + P_ANTIWINDUP] != 0.0):
+        c[C_D1], c[C_D1 + 1], c[C_D1 + 2] = adapt(d1, s1, g, G_POS + P_AXES, dt)
+    # Command filter: Phi_d, Phi_d', Phi_d'' for the attitude feed-forward (PAPER-NOTES 7).
+    wn, zeta = g[G_ATT_WN], g[G_ATT_ZETA]
+    ax, av = C_ATT_X, C_ATT_V
+    yaw_t = c[ax + 2] + wrap_pi_c(yaw - c[ax + 2])
+    ax0, av0, aa0 = second_order(c[ax], c[av], roll_d, wn, zeta, dt)
+    ax1, av1, aa1 = second_order(c[ax + 1], c[av + 1], pitch_d, wn, zeta, dt)
+    ax2, av2, aa2 = second_order(c[ax + 2], c[av + 2], yaw_t, wn, zeta, dt)
+    c[ax], c[ax + 1], c[ax + 2] = ax0, ax1, ax2
+    c[av], c[av + 1], c[av + 2] = av0, av1, av2
+    c[C_ATT_A], c[C_ATT_A + 1], c[C_ATT_A + 2] = aa0, aa1, aa2
+    rotor = (x[W1], x[W2], x[W3], x[W4])
+    if g[G_FF] != 0.0:
+        dref, ddref = (av0, av1, av2), (aa0, aa1, aa2)
+    else:
+        dref = ddref = (0.0, 0.0, 0.0)
+    d2 = (c[C_D2], c[C_D2 + 1], c[C_D2 + 2])
+    euler, rate = (x[ROLL], x[PITCH], x[YAW]), (x[P], x[Q], x[R])
+    tau_a, s2 = attitude_law(euler, rate, rotor, (ax0, ax1, ax2), dref, ddref, d2, g, G_ATT)
+    c[C_D2], c[C_D2 + 1], c[C_D2 + 2] = adapt(d2, s2, g, G_ATT + A_AXES, dt)
+    rotor_loops(x, thrust, tau_a[0], tau_a[1], tau_a[2], c, g, dt)
+    c[C_EULER_D], c[C_EULER_D + 1], c[C_EULER_D + 2] = roll_d, pitch_d, yaw
+
+
+class Cascade(CompiledController):
+    """The NFTSM cascade's state plus one `update` per base tick; all three loops run every tick."""
+
+    _tick = staticmethod(nftsm_tick)
 
     def __init__(self, gains: Gains, x: tuple[float, ...]) -> None:
-        self.gains = gains
-        self.reset(x)
+        super().__init__(gains, x)
 
-    def reset(self, x: tuple[float, ...]) -> None:
-        """Zero the estimates and start the filters at the current attitude and rotor speeds."""
-        self.d1 = (0.0, 0.0, 0.0)  # d_hat_1, m/s^2
-        self.d2 = (0.0, 0.0, 0.0)  # d_hat_2, rad/s^2
-        self.att_x = x[EULER]  # filtered Phi_d
-        self.att_v = (0.0, 0.0, 0.0)  # filtered Phi_d'
-        self.att_a = (0.0, 0.0, 0.0)  # filtered Phi_d''
-        self.w_f = x[ROTORS]  # filtered w_d, rad/s
-        self.integ = (0.0, 0.0, 0.0, 0.0)  # int e of each rotor loop, rad
-        self.z = (0.0, 0.0, 0.0, 0.0)  # observer states z_i, rad/s
-        self.thrust = 0.0  # T, N
-        self.euler_d = x[EULER]  # unfiltered (phi_d, theta_d, psi_d), rad
-        self.torque_d = (0.0, 0.0, 0.0)  # tau_a asked of the allocation, N m
-        self.w_d = x[ROTORS]  # rotor speed setpoints, rad/s
-        self.tau_cmd = (0.0, 0.0, 0.0, 0.0)  # commanded motor torques, N m
-
-    def update(self, x: tuple[float, ...], sp: Setpoint, dt: float) -> tuple[float, float, float, float]:
-        """One tick of all three loops; returns the commanded motor torques tau_i (before sat)."""
-        g = self.gains
-        gp = g.pos
-        # Position loop (paper: u_1 law, d_hat_1' = r_1 s_1), then u1 -> (T, phi_d, theta_d).
-        u1, s1 = position_law(x[POS], x[VEL], sp.pos_enu_m, sp.vel_enu_mps, sp.acc_enu_mps2, self.d1, gp)
-        thrust, roll_d, pitch_d, limited = invert_thrust(u1, sp.yaw_rad, gp)
-        if not (limited and gp.antiwindup):
-            self.d1 = adapt(self.d1, s1, gp.axes, dt)
-        # Command filter: Phi_d, Phi_d', Phi_d'' for the attitude feed-forward (PAPER-NOTES 7).
-        wn, zeta = g.att_wn, g.att_zeta
-        af, av = self.att_x, self.att_v  # filtered Phi_d, Phi_d'
-        yaw_t = af[2] + wrap_pi(sp.yaw_rad - af[2])
-        ax0, av0, aa0 = second_order(af[0], av[0], roll_d, wn, zeta, dt)
-        ax1, av1, aa1 = second_order(af[1], av[1], pitch_d, wn, zeta, dt)
-        ax2, av2, aa2 = second_order(af[2], av[2], yaw_t, wn, zeta, dt)
-        self.att_x, self.att_v, self.att_a = (ax0, ax1, ax2), (av0, av1, av2), (aa0, aa1, aa2)
-        rotor = x[ROTORS]
-        ff = g.feedforward
-        dref, ddref = (self.att_v, self.att_a) if ff else (_ZERO3, _ZERO3)
-        tau_a, s2 = attitude_law(x[EULER], x[RATE], rotor, self.att_x, dref, ddref, self.d2, g.att)
-        self.d2 = adapt(self.d2, s2, g.att.axes, dt)
-        # Allocation (inverse mixer) and the rotor speed loop with its observer.
-        w_d = g.allocate(thrust, tau_a[0], tau_a[1], tau_a[2], g.alloc)
-        wf, integ, z = self.w_f, self.integ, self.z
-        k = g.rotor_k if dt == g.dt else g.filter_gain(dt)
-        tf, rg = g.rotor_tau, g.rot
-        w1, w2, w3, w4 = rotor
-        f1, d1 = first_order(wf[0], w_d[0], tf, k)
-        f2, d2 = first_order(wf[1], w_d[1], tf, k)
-        f3, d3 = first_order(wf[2], w_d[2], tf, k)
-        f4, d4 = first_order(wf[3], w_d[3], tf, k)
-        if not ff:
-            d1 = d2 = d3 = d4 = 0.0
-        c1, i1, z1 = rotor_law(w1, f1, d1, integ[0], z[0], rg, dt)
-        c2, i2, z2 = rotor_law(w2, f2, d2, integ[1], z[1], rg, dt)
-        c3, i3, z3 = rotor_law(w3, f3, d3, integ[2], z[2], rg, dt)
-        c4, i4, z4 = rotor_law(w4, f4, d4, integ[3], z[3], rg, dt)
-        self.w_f, self.integ, self.z = (f1, f2, f3, f4), (i1, i2, i3, i4), (z1, z2, z3, z4)
-        tau = (c1, c2, c3, c4)
-        self.thrust = thrust
-        self.euler_d = (roll_d, pitch_d, sp.yaw_rad)
-        self.torque_d = tau_a
-        self.w_d = w_d
-        self.tau_cmd = tau
-        return self.tau_cmd
+    def _reset_own(self, x) -> None:
+        """d_hat_1 = d_hat_2 = 0; the attitude filter starts at the current attitude, at rest."""
+        c = self.c
+        c[C_ATT_X : C_ATT_X + 3] = x[ROLL : YAW + 1]

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+from vfc.jit import jit
 
+
+@jit
 def second_order(
     x: float, v: float, target: float, wn: float, zeta: float, dt: float
 ) -> tuple[float, float, float]:
@@ -12,6 +15,7 @@ def second_order(
     return x + v * dt, v, a
 
 
+@jit
 def first_order(x: float, target: float, tau: float, k: float) -> tuple[float, float]:
     """x' = (target - x) / tau, exact for a held target with k = 1 - exp(-dt / tau): returns (x, x')."""
     err = target - x

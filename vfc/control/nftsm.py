@@ -14,6 +14,8 @@ import math
 from dataclasses import dataclass
 
 from vfc.choices import LambdaForm
+from vfc.core.layout import AX_ALPHA, AX_BETA, AX_ES, AX_GAMMA, AX_K1, AX_K2, AX_MU, AX_P, AX_XI
+from vfc.jit import jit
 
 
 def sig(x: float, p: float) -> float:
@@ -92,12 +94,15 @@ class Axis:
     xi: float
     mu: float
     r: float  # adaptation gain of d_hat' = r s
-    lam: Lambda
-    beta: float  # = lam.beta, and likewise below (flat copies: one attribute load each)
+    beta: float  # lambda's beta, and below its m/n, e_s, k1, k2 (Lambda.make)
     p: float
     es: float
     k1: float
     k2: float
+
+    @property
+    def lam(self) -> Lambda:
+        return Lambda(self.beta, self.p, self.es, self.k1, self.k2)
 
     @classmethod
     def make(
@@ -114,28 +119,34 @@ class Axis:
         form: LambdaForm,
     ) -> Axis:
         lam = Lambda.make(beta, m, n, es, form)
-        return cls(alpha, gamma, xi, mu, r, lam, lam.beta, lam.p, lam.es, lam.k1, lam.k2)
+        return cls(alpha, gamma, xi, mu, r, lam.beta, lam.p, lam.es, lam.k1, lam.k2)
 
 
-def nftsm(e: float, de: float, a: Axis) -> tuple[float, float]:
+@jit
+def nftsm(e: float, de: float, g, o: int) -> tuple[float, float]:
     """(s, v) for one axis in one pass: s = surface(e, de), v = reaching_law(e, de, s) of this module.
 
-    The hot-path form of `surface` + `reaching_law` (same arithmetic, one |e|^p for both lambda and
-    its slope); tests check the two agree.
+    g[o:o + AXIS_SIZE] is the axis's packed Axis block. The compiled form of `surface` + `reaching_law`
+    (same arithmetic, one |e|^p for both lambda and its slope); tests check the two agree.
     """
-    alpha = a.alpha
+    alpha = g[o + AX_ALPHA]
+    es = g[o + AX_ES]
+    p = g[o + AX_P]
+    k1 = g[o + AX_K1]
+    k2 = g[o + AX_K2]
     if e >= 0.0:
-        if e >= a.es:
-            pe = a.beta * e**a.p
-            lv, dl = pe, a.p * pe / e
+        if e >= es:
+            pe = g[o + AX_BETA] * e**p
+            lv, dl = pe, p * pe / e
         else:
-            lv, dl = (a.k1 + a.k2 * e) * e, a.k1 + 2.0 * a.k2 * e
-    elif -e >= a.es:
-        pe = a.beta * (-e) ** a.p
-        lv, dl = -pe, -a.p * pe / e
+            lv, dl = (k1 + k2 * e) * e, k1 + 2.0 * k2 * e
+    elif -e >= es:
+        pe = g[o + AX_BETA] * (-e) ** p
+        lv, dl = -pe, -p * pe / e
     else:
-        lv, dl = (a.k1 - a.k2 * e) * e, a.k1 - 2.0 * a.k2 * e
+        lv, dl = (k1 - k2 * e) * e, k1 - 2.0 * k2 * e
     s = de + alpha * e + lv
+    gamma, xi, mu = g[o + AX_GAMMA], g[o + AX_XI], g[o + AX_MU]
     if s >= 0.0:
-        return s, -a.gamma * s - a.xi * s**a.mu - (alpha + dl) * de
-    return s, -a.gamma * s + a.xi * (-s) ** a.mu - (alpha + dl) * de
+        return s, -gamma * s - xi * s**mu - (alpha + dl) * de
+    return s, -gamma * s + xi * (-s) ** mu - (alpha + dl) * de

@@ -16,13 +16,20 @@ from dataclasses import dataclass
 
 from vfc.choices import AllocationKind
 from vfc.config import Config
-from vfc.control.allocation import Allocation, allocate, allocate_clip
-from vfc.control.filters import first_order
+from vfc.control.allocation import Allocation
+from vfc.control.attitude import wrap_pi_c
+from vfc.control.cascade import rotor_loops
+from vfc.control.controller import CompiledController
 from vfc.control.position import PositionGains, invert_thrust
-from vfc.control.rotor import RotorGains, rotor_law
-from vfc.control.setpoint import Setpoint
-from vfc.numeric import wrap_pi
-from vfc.plant.state import EULER, PITCH, RATE, ROLL, ROTORS, VEL, VX, W1, YAW, P, X
+from vfc.control.rotor import RotorGains
+from vfc.core.layout import (
+    C_EULER_D, C_RATE_I, C_RATE_PREV, C_VEL_I, C_VEL_PREV, G_PID, G_POS, KIND_PID, PID_ATT_P, PID_GRAVITY,
+    PID_INERTIA, PID_POS_P, PID_RATE_D, PID_RATE_I, PID_RATE_I_MAX, PID_RATE_MAX, PID_RATE_P, PID_SIZE,
+    PID_VEL_D, PID_VEL_I, PID_VEL_I_MAX, PID_VEL_MAX_XY, PID_VEL_MAX_Z, PID_VEL_P, SP_ACC, SP_POS, SP_VEL,
+    SP_YAW, flat, gains_vector,
+)  # fmt: skip
+from vfc.jit import jit
+from vfc.plant.state import PITCH, RATE, ROLL, VEL, VX, YAW, P, X
 
 
 @dataclass(frozen=True, slots=True)
@@ -52,6 +59,12 @@ class PIDGains:
     rotor_tau: float
     rotor_k: float  # 1 - exp(-dt / rotor_tau) at the configured tick
     dt: float
+
+    def packed(self):
+        """The gains vector pid_tick reads (vfc.core.layout): its own gains are its first fields."""
+        header = (self.dt, self.rotor_tau, self.rotor_k, self.feedforward, self.clip, 0.0, 0.0)
+        own = tuple(flat(self)[:PID_SIZE])
+        return gains_vector(KIND_PID, header, self.pos, None, self.rot, self.alloc, own)
 
     @classmethod
     def from_config(cls, cfg: Config) -> PIDGains:
@@ -83,86 +96,81 @@ class PIDGains:
         )
 
 
+@jit
 def _clip(v: float, lim: float) -> float:
     return lim if v > lim else -lim if v < -lim else v
 
 
-class PIDCascade:
-    """Controller state (integrators, previous velocity and rates, rotor filters) and `update`."""
+@jit
+def pid_tick(x, sp, c, g, dt: float) -> None:
+    """One tick of the PID cascade at state x toward sp (layout SP_*), updating c (layout C_*)."""
+    o = G_PID
+    # Position P -> velocity setpoint, horizontal norm and vertical limited (PX4 PositionControl).
+    pp = o + PID_POS_P
+    vs0 = g[pp] * (sp[SP_POS] - x[X]) + sp[SP_VEL]
+    vs1 = g[pp + 1] * (sp[SP_POS + 1] - x[X + 1]) + sp[SP_VEL + 1]
+    vs2 = g[pp + 2] * (sp[SP_POS + 2] - x[X + 2]) + sp[SP_VEL + 2]
+    h = math.sqrt(vs0 * vs0 + vs1 * vs1)
+    vmax = g[o + PID_VEL_MAX_XY]
+    if h > vmax:
+        k = vmax / h
+        vs0, vs1 = vs0 * k, vs1 * k
+    vs2 = _clip(vs2, g[o + PID_VEL_MAX_Z])
+    # Velocity PID -> acceleration setpoint; D acts on the measured acceleration.
+    ev0, ev1, ev2 = vs0 - x[VX], vs1 - x[VX + 1], vs2 - x[VX + 2]
+    acc0 = _vel_pid(0, ev0, x[VX], sp, c, g, dt)
+    acc1 = _vel_pid(1, ev1, x[VX + 1], sp, c, g, dt)
+    acc2 = _vel_pid(2, ev2, x[VX + 2], sp, c, g, dt)
+    c[C_VEL_PREV], c[C_VEL_PREV + 1], c[C_VEL_PREV + 2] = x[VX], x[VX + 1], x[VX + 2]
+    yaw = sp[SP_YAW]
+    thrust, roll_d, pitch_d, limited = invert_thrust((acc0, acc1, acc2 + g[o + PID_GRAVITY]), yaw, g, G_POS)
+    if not limited:
+        vi, vmi = o + PID_VEL_I, g[o + PID_VEL_I_MAX]
+        c[C_VEL_I] = _clip(c[C_VEL_I] + g[vi] * ev0 * dt, vmi)
+        c[C_VEL_I + 1] = _clip(c[C_VEL_I + 1] + g[vi + 1] * ev1 * dt, vmi)
+        c[C_VEL_I + 2] = _clip(c[C_VEL_I + 2] + g[vi + 2] * ev2 * dt, vmi)
+    # Attitude P -> body-rate setpoint (PX4 AttitudeControl), then rate PID (RateControl).
+    al0 = _rate_pid(0, roll_d - x[ROLL], x[P], c, g, dt)
+    al1 = _rate_pid(1, pitch_d - x[PITCH], x[P + 1], c, g, dt)
+    al2 = _rate_pid(2, wrap_pi_c(yaw - x[YAW]), x[P + 2], c, g, dt)
+    c[C_RATE_PREV], c[C_RATE_PREV + 1], c[C_RATE_PREV + 2] = x[P], x[P + 1], x[P + 2]
+    j = o + PID_INERTIA
+    # The same allocation and rotor-speed loop as the NFTSM cascade.
+    rotor_loops(x, thrust, g[j] * al0, g[j + 1] * al1, g[j + 2] * al2, c, g, dt)
+    c[C_EULER_D], c[C_EULER_D + 1], c[C_EULER_D + 2] = roll_d, pitch_d, yaw
 
-    def __init__(self, gains: PIDGains, x: tuple[float, ...]) -> None:
-        self.gains = gains
-        self.reset(x)
+
+@jit
+def _vel_pid(i: int, ev: float, v: float, sp, c, g, dt: float) -> float:
+    """Axis i of the velocity PID: P on the error, the integrator, D on the measured acceleration."""
+    dv = (v - c[C_VEL_PREV + i]) / dt
+    o = G_PID
+    return g[o + PID_VEL_P + i] * ev + c[C_VEL_I + i] - g[o + PID_VEL_D + i] * dv + sp[SP_ACC + i]
+
+
+@jit
+def _rate_pid(i: int, err: float, r: float, c, g, dt: float) -> float:
+    """Axis i: attitude P -> rate setpoint (clipped), rate PID -> angular acceleration; integrates."""
+    o = G_PID
+    rs = _clip(g[o + PID_ATT_P + i] * err, g[o + PID_RATE_MAX])
+    er = rs - r
+    dr = (r - c[C_RATE_PREV + i]) / dt
+    alpha = g[o + PID_RATE_P + i] * er + c[C_RATE_I + i] - g[o + PID_RATE_D + i] * dr
+    c[C_RATE_I + i] = _clip(c[C_RATE_I + i] + g[o + PID_RATE_I + i] * er * dt, g[o + PID_RATE_I_MAX])
+    return alpha
+
+
+class PIDCascade(CompiledController):
+    """The PID baseline's state (integrators, previous velocity and rates, rotor filters) and `update`."""
+
+    _tick = staticmethod(pid_tick)
 
     @classmethod
     def from_config(cls, cfg: Config, x: tuple[float, ...]) -> PIDCascade:
         return cls(PIDGains.from_config(cfg), x)
 
-    def reset(self, x: tuple[float, ...]) -> None:
-        self.vel_i = [0.0, 0.0, 0.0]  # velocity integrators, m/s^2
-        self.rate_i = [0.0, 0.0, 0.0]  # rate integrators, rad/s^2
-        self.vel_prev = x[VEL]  # for D on the measured acceleration
-        self.rate_prev = x[RATE]
-        self.w_f = x[ROTORS]  # filtered w_d, rad/s
-        self.integ = (0.0, 0.0, 0.0, 0.0)
-        self.z = (0.0, 0.0, 0.0, 0.0)
-        self.thrust = 0.0
-        self.euler_d = x[EULER]  # (phi_d, theta_d, psi_d) asked of the attitude loop, rad
-        self.torque_d = (0.0, 0.0, 0.0)
-        self.w_d = x[ROTORS]
-        self.tau_cmd = (0.0, 0.0, 0.0, 0.0)
-
-    def update(self, x: tuple[float, ...], sp: Setpoint, dt: float) -> tuple[float, float, float, float]:
-        g = self.gains
-        # Position P -> velocity setpoint, horizontal norm and vertical limited (PX4 PositionControl).
-        vs = [g.pos_p[i] * (sp.pos_enu_m[i] - x[X + i]) + sp.vel_enu_mps[i] for i in range(3)]
-        h = math.sqrt(vs[0] * vs[0] + vs[1] * vs[1])
-        if h > g.vel_max_xy:
-            k = g.vel_max_xy / h
-            vs[0], vs[1] = vs[0] * k, vs[1] * k
-        vs[2] = _clip(vs[2], g.vel_max_z)
-        # Velocity PID -> acceleration setpoint; D acts on the measured acceleration.
-        acc = [0.0, 0.0, 0.0]
-        ev = [0.0, 0.0, 0.0]
-        for i in range(3):
-            v = x[VX + i]
-            ev[i] = vs[i] - v
-            dv = (v - self.vel_prev[i]) / dt
-            acc[i] = g.vel_p[i] * ev[i] + self.vel_i[i] - g.vel_d[i] * dv + sp.acc_enu_mps2[i]
-        self.vel_prev = x[VEL]
-        u1 = (acc[0], acc[1], acc[2] + g.gravity)
-        thrust, roll_d, pitch_d, limited = invert_thrust(u1, sp.yaw_rad, g.pos)
-        if not limited:
-            for i in range(3):
-                self.vel_i[i] = _clip(self.vel_i[i] + g.vel_i[i] * ev[i] * dt, g.vel_i_max)
-        # Attitude P -> body-rate setpoint (PX4 AttitudeControl), then rate PID (RateControl).
-        err = (roll_d - x[ROLL], pitch_d - x[PITCH], wrap_pi(sp.yaw_rad - x[YAW]))
-        alpha = [0.0, 0.0, 0.0]
-        for i in range(3):
-            rs = _clip(g.att_p[i] * err[i], g.rate_max)
-            r = x[P + i]
-            er = rs - r
-            dr = (r - self.rate_prev[i]) / dt
-            alpha[i] = g.rate_p[i] * er + self.rate_i[i] - g.rate_d[i] * dr
-            self.rate_i[i] = _clip(self.rate_i[i] + g.rate_i[i] * er * dt, g.rate_i_max)
-        self.rate_prev = x[RATE]
-        jx, jy, jz = g.inertia
-        tau_a = (jx * alpha[0], jy * alpha[1], jz * alpha[2])
-        # The same allocation and rotor-speed loop as the NFTSM cascade.
-        alloc = allocate_clip if g.clip else allocate
-        w_d = alloc(thrust, tau_a[0], tau_a[1], tau_a[2], g.alloc)
-        k = g.rotor_k if dt == g.dt else 1.0 - math.exp(-dt / g.rotor_tau)
-        wf, integ, z = list(self.w_f), list(self.integ), list(self.z)
-        tau = [0.0, 0.0, 0.0, 0.0]
-        for i in range(4):
-            wf[i], d = first_order(wf[i], w_d[i], g.rotor_tau, k)
-            if not g.feedforward:
-                d = 0.0
-            tau[i], integ[i], z[i] = rotor_law(x[W1 + i], wf[i], d, integ[i], z[i], g.rot, dt)
-        self.w_f, self.integ, self.z = tuple(wf), tuple(integ), tuple(z)
-        self.thrust = thrust
-        self.euler_d = (roll_d, pitch_d, sp.yaw_rad)
-        self.torque_d = tau_a
-        self.w_d = w_d
-        self.tau_cmd = (tau[0], tau[1], tau[2], tau[3])
-        return self.tau_cmd
+    def _reset_own(self, x) -> None:
+        """Integrators zero; D starts from the measured velocity and rates."""
+        c = self.c
+        c[C_VEL_PREV : C_VEL_PREV + 3] = x[VEL]
+        c[C_RATE_PREV : C_RATE_PREV + 3] = x[RATE]

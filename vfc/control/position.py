@@ -7,8 +7,8 @@ from dataclasses import dataclass
 
 from vfc.config import Config
 from vfc.control.nftsm import Axis, nftsm
-
-_sqrt = math.sqrt
+from vfc.core.layout import AX_R, AXIS_SIZE, P_ACC_MAX, P_AXES, P_AZ_MIN, P_CD_OVER_M, P_GRAVITY, P_MASS, P_TAN_TILT
+from vfc.jit import jit
 
 
 @dataclass(frozen=True, slots=True)
@@ -50,68 +50,62 @@ class PositionGains:
         )  # type: ignore[arg-type]
 
 
-def position_law(
-    pos: tuple[float, ...],
-    vel: tuple[float, ...],
-    pos_d: tuple[float, ...],
-    vel_d: tuple[float, ...],
-    acc_d: tuple[float, ...],
-    d_hat: tuple[float, ...],
-    g: PositionGains,
-) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+@jit
+def position_law(pos, vel, pos_d, vel_d, acc_d, d_hat, g, o: int):
     """u_{1,i} = -gamma s - xi s^mu + P_d'' - f_1 - d_hat - alpha e' - lambda-dot  (paper, position law).
 
     e_1 = P - P_d; f1 = -g e_z - C_d/m |V| V is the known part of V' (paper, translational dynamics).
-    Returns (u1, s1): the desired T/m R e_z in world ENU, m/s^2, and the sliding variables.
+    g[o:] is a packed PositionGains. Returns (u1, s1): the desired T/m R e_z in world ENU, m/s^2, and
+    the sliding variables.
     """
-    ax, ay, az = g.axes
-    vx, vy, vz = vel
-    kd = g.cd_over_m * _sqrt(vx * vx + vy * vy + vz * vz)
-    sx, wx = nftsm(pos[0] - pos_d[0], vx - vel_d[0], ax)
-    sy, wy = nftsm(pos[1] - pos_d[1], vy - vel_d[1], ay)
-    sz, wz = nftsm(pos[2] - pos_d[2], vz - vel_d[2], az)
+    vx, vy, vz = vel[0], vel[1], vel[2]
+    kd = g[o + P_CD_OVER_M] * math.sqrt(vx * vx + vy * vy + vz * vz)
+    a = o + P_AXES
+    sx, wx = nftsm(pos[0] - pos_d[0], vx - vel_d[0], g, a)
+    sy, wy = nftsm(pos[1] - pos_d[1], vy - vel_d[1], g, a + AXIS_SIZE)
+    sz, wz = nftsm(pos[2] - pos_d[2], vz - vel_d[2], g, a + 2 * AXIS_SIZE)
     u1 = (
         wx + acc_d[0] + kd * vx - d_hat[0],
         wy + acc_d[1] + kd * vy - d_hat[1],
-        wz + acc_d[2] + kd * vz + g.gravity - d_hat[2],
+        wz + acc_d[2] + kd * vz + g[o + P_GRAVITY] - d_hat[2],
     )
     return u1, (sx, sy, sz)
 
 
-def adapt(
-    d_hat: tuple[float, ...], s: tuple[float, ...], axes: tuple[Axis, ...], dt: float
-) -> tuple[float, float, float]:
-    """d_hat' = r s (paper, adaptation law), one Euler step."""
+@jit
+def adapt(d_hat, s, g, a: int, dt: float) -> tuple[float, float, float]:
+    """d_hat' = r s (paper, adaptation law), one Euler step; g[a:] are the three packed Axis blocks."""
     return (
-        d_hat[0] + axes[0].r * s[0] * dt,
-        d_hat[1] + axes[1].r * s[1] * dt,
-        d_hat[2] + axes[2].r * s[2] * dt,
+        d_hat[0] + g[a + AX_R] * s[0] * dt,
+        d_hat[1] + g[a + AXIS_SIZE + AX_R] * s[1] * dt,
+        d_hat[2] + g[a + 2 * AXIS_SIZE + AX_R] * s[2] * dt,
     )
 
 
-def invert_thrust(
-    u1: tuple[float, float, float], yaw_d: float, g: PositionGains
-) -> tuple[float, float, float, bool]:
+@jit
+def invert_thrust(u1, yaw_d: float, g, o: int) -> tuple[float, float, float, bool]:
     """u1 = T/m R(phi, theta, psi_d) e_z solved for (T, phi_d, theta_d) (PAPER-NOTES 5).
 
     The vertical component is floored at az_min, the tilt limited to tilt_max and |u1| to acc_max,
-    none of which the paper states. Returns (T in N, phi_d, theta_d in rad, limited?).
+    none of which the paper states. g[o:] is a packed PositionGains. Returns (T in N, phi_d, theta_d in
+    rad, limited?).
     """
-    ux, uy, uz = u1
+    ux, uy, uz = u1[0], u1[1], u1[2]
     limited = False
-    if uz < g.az_min:
-        uz, limited = g.az_min, True
-    h = _sqrt(ux * ux + uy * uy)
-    hmax = uz * g.tan_tilt
+    az_min, acc_max = g[o + P_AZ_MIN], g[o + P_ACC_MAX]
+    if uz < az_min:
+        uz, limited = az_min, True
+    h = math.sqrt(ux * ux + uy * uy)
+    hmax = uz * g[o + P_TAN_TILT]
     if h > hmax:
         k = hmax / h
         ux, uy, h, limited = ux * k, uy * k, hmax, True
-    norm = _sqrt(h * h + uz * uz)
-    if norm > g.acc_max:
-        k = g.acc_max / norm
-        ux, uy, uz, norm, limited = ux * k, uy * k, uz * k, g.acc_max, True
+    norm = math.sqrt(h * h + uz * uz)
+    if norm > acc_max:
+        k = acc_max / norm
+        ux, uy, uz, norm, limited = ux * k, uy * k, uz * k, acc_max, True
     sps, cps = math.sin(yaw_d), math.cos(yaw_d)
     sr = (ux * sps - uy * cps) / norm
     roll_d = math.asin(1.0 if sr > 1.0 else -1.0 if sr < -1.0 else sr)
     pitch_d = math.atan2(ux * cps + uy * sps, uz)
-    return g.mass * norm, roll_d, pitch_d, limited
+    return g[o + P_MASS] * norm, roll_d, pitch_d, limited

@@ -12,6 +12,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from vfc.config import Config
+from vfc.core.layout import R_ANTIWINDUP, R_BLAYER, R_C_GAIN, R_CV, R_EPS, R_JR, R_K, R_KAPPA, R_KM, R_TAU_B, R_TAU_H
+from vfc.jit import jit
 
 
 @dataclass(frozen=True, slots=True)
@@ -46,14 +48,15 @@ class RotorGains:
         )
 
 
-def rotor_law(
-    w: float, w_d: float, dw_d: float, integ: float, z: float, g: RotorGains, dt: float
-) -> tuple[float, float, float]:
-    """One rotor: returns (commanded torque tau_i N m, new int e, new observer state z)."""
+@jit
+def rotor_law(w: float, w_d: float, dw_d: float, integ: float, z: float, g, o: int, dt: float
+              ) -> tuple[float, float, float]:
+    """One rotor: returns (commanded torque tau_i N m, new int e, new observer state z); g[o:] is a
+    packed RotorGains."""
     e = w - w_d
-    kappa, jr, bl = g.kappa, g.jr, g.blayer
+    kappa, jr, bl = g[o + R_KAPPA], g[o + R_JR], g[o + R_BLAYER]
     s = e + kappa * integ
-    gam = -(g.km * w + g.cv) * w / jr - dw_d + kappa * e
+    gam = -(g[o + R_KM] * w + g[o + R_CV]) * w / jr - dw_d + kappa * e
     sigma = s - z
     if bl > 0.0:  # boundary layer sat(x / phi) in place of sgn(x) (PAPER-NOTES 13); as nftsm.sat_unit
         us = s / bl
@@ -63,10 +66,10 @@ def rotor_law(
     else:
         us = 1.0 if s > 0.0 else -1.0 if s < 0.0 else 0.0
         uo = 1.0 if sigma > 0.0 else -1.0 if sigma < 0.0 else 0.0
-    c = g.c_gain * uo
-    tau = jr * (-gam - c - g.eps * us - g.k * s)
-    if g.antiwindup:
-        hi, lo = g.tau_h, g.tau_b
+    c = g[o + R_C_GAIN] * uo
+    tau = jr * (-gam - c - g[o + R_EPS] * us - g[o + R_K] * s)
+    if g[o + R_ANTIWINDUP] != 0.0:
+        hi, lo = g[o + R_TAU_H], g[o + R_TAU_B]
         if tau > hi:
             z += (hi / jr + gam + c) * dt
             if e >= 0.0:

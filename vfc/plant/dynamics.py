@@ -2,6 +2,8 @@
 
 Phases of one step: disturbance in -> saturate motor torque -> RK4 over rigid body and rotors
 (forces, rotor dynamics, rigid body inside the derivative) -> ground contact -> rotors never reverse.
+`kernel`, `rk4` and `plant_step` are compiled (vfc.jit) over the constants vector of `plant_constants`;
+`Plant` is the live driver around them.
 """
 
 from __future__ import annotations
@@ -9,13 +11,19 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from vfc.config import Config
-from vfc.errors import NonFiniteInput
-from vfc.numeric import finite
-from vfc.plant.state import NO_DISTURBANCE, Disturbance, State
+import numpy as np
 
-_sin = math.sin
-_cos = math.cos
+from vfc.config import Config
+from vfc.core.layout import (
+    K_BM, K_CDM, K_CVJ, K_DAX, K_DAY, K_DAZ, K_DTX, K_DTY, K_DTZ, K_G, K_GROUND, K_GX, K_GY, K_INV_JR,
+    K_JXY, K_JYZ, K_JZX, K_KMJ, K_KZ, K_LX, K_LY, K_ROTOR_D, K_SIZE, K_TAU_B, K_TAU_H, K_WX, K_WY, K_WZ,
+    STEP_LOST, STEP_NONFINITE, STEP_ON_GROUND,
+)  # fmt: skip
+from vfc.errors import NonFiniteInput
+from vfc.jit import jit
+from vfc.numeric import finite
+from vfc.plant.state import NO_DISTURBANCE, STATE_SIZE, Disturbance, State
+
 _sqrt = math.sqrt
 _RUNAWAY = 1e9  # a state whose entries sum past this has diverged (non-finite included)
 
@@ -74,134 +82,192 @@ def saturate(tau: float, lo: float, hi: float) -> float:
     return hi if tau > hi else lo if tau < lo else tau
 
 
-def make_kernel(p: PlantParams, d: Disturbance = NO_DISTURBANCE):
-    """The paper's model as one scalar function, constants and the held disturbance bound once.
-
-    kernel(vx, vy, vz, phi, theta, psi, p, q, r, w1, w2, w3, w4, u1, u2, u3, u4) returns
-    (V', Phi', Omega', w'): 13 derivatives (P' = V is the input velocity), where
-    u_i = (sat(tau_i) + d_i) / j_r is the rotor's held input acceleration (see `rotor_input`).
-    Constants are bound as default arguments (fast locals) and pre-divided: this is the hot path.
-    """
+def plant_constants(p: PlantParams, d: Disturbance = NO_DISTURBANCE) -> np.ndarray:
+    """The constants vector (vfc.core.layout K_*) of the model with disturbance d held: Table 1
+    pre-divided once, the disturbance's accelerations, the torque bounds."""
     m, jx, jy, jz, jr = p.mass, p.jx, p.jy, p.jz, p.jr
     lb = p.arm * p.b
-    wx, wy, wz = d.wind_enu_mps
     fx, fy, fz = d.force_enu_n
     tx, ty, tz = d.torque_body_nm
-
-    def kernel(
-        vx,
-        vy,
-        vz,
-        ph,
-        th,
-        ps,
-        pr,
-        qr,
-        rr,
-        w1,
-        w2,
-        w3,
-        w4,
-        u1,
-        u2,
-        u3,
-        u4,
-        sin=_sin,
-        cos=_cos,
-        sqrt=_sqrt,
-        bm=p.b / m,
-        cdm=p.cd / m,
-        g=p.gravity,
-        jyz=(jy - jz) / jx,
-        jzx=(jz - jx) / jy,
-        jxy=(jx - jy) / jz,
-        gx=jr / jx,
-        gy=jr / jy,
-        lx=lb / jx,
-        ly=lb / jy,
-        kz=p.km / jz,
-        dax=fx / m,
-        day=fy / m,
-        daz=fz / m,
-        dtx=tx / jx,
-        dty=ty / jy,
-        dtz=tz / jz,
-        kmj=p.km / jr,
-        cvj=p.cv / jr,
-        wx=wx,
-        wy=wy,
-        wz=wz,
-    ):
-        sph = sin(ph)
-        cph = cos(ph)
-        sth = sin(th)
-        cth = cos(th)
-        sps = sin(ps)
-        cps = cos(ps)
-        q1 = w1 * w1
-        q2 = w2 * w2
-        q3 = w3 * w3
-        q4 = w4 * w4
-        # Thrust from the mixing matrix (paper, [T; tau_a] = M w^2): T/m = b/m sum w_i^2.
-        tm = bm * (q1 + q2 + q3 + q4)
-        # Translational dynamics V' = -g e_z - C_d/m |V| V + T/m R e_z + D1 (drag on air-relative V).
-        rx = vx - wx
-        ry = vy - wy
-        rz = vz - wz
-        kd = cdm * sqrt(rx * rx + ry * ry + rz * rz)
-        csc = cph * sth
-        # Exact ZYX Euler kinematics Phi' = W(Phi) Omega (PAPER-NOTES 6).
-        a = qr * sph + rr * cph
-        icth = 1.0 / cth
-        # Rotational dynamics J Omega' = -Omega x J Omega + sum((-1)^i w_i j_r) Omega x e3 + tau_a,
-        # every term divided by J; tau_a from the mixer: l b (w4^2 - w2^2), l b (w3^2 - w1^2), k_m (...).
-        wg = w2 + w4 - w1 - w3
-        return (
-            tm * (csc * cps + sph * sps) - kd * rx + dax,
-            tm * (csc * sps - sph * cps) - kd * ry + day,
-            tm * (cph * cth) - g - kd * rz + daz,
-            pr + a * sth * icth,
-            qr * cph - rr * sph,
-            a * icth,
-            (jyz * rr + gx * wg) * qr + lx * (q4 - q2) + dtx,
-            (jzx * rr - gy * wg) * pr + ly * (q3 - q1) + dty,
-            jxy * pr * qr + kz * (q2 + q4 - q1 - q3) + dtz,
-            # Rotor dynamics j_r w_i' = sat(tau_i) - k_m w_i^2 - c_v w_i + d_i, divided by j_r.
-            u1 - w1 * (kmj * w1 + cvj),
-            u2 - w2 * (kmj * w2 + cvj),
-            u3 - w3 * (kmj * w3 + cvj),
-            u4 - w4 * (kmj * w4 + cvj),
-        )
-
-    return kernel
+    k = np.zeros(K_SIZE)
+    k[K_BM], k[K_CDM], k[K_G] = p.b / m, p.cd / m, p.gravity
+    k[K_JYZ], k[K_JZX], k[K_JXY] = (jy - jz) / jx, (jz - jx) / jy, (jx - jy) / jz
+    k[K_GX], k[K_GY], k[K_LX], k[K_LY], k[K_KZ] = jr / jx, jr / jy, lb / jx, lb / jy, p.km / jz
+    k[K_DAX], k[K_DAY], k[K_DAZ] = fx / m, fy / m, fz / m
+    k[K_DTX], k[K_DTY], k[K_DTZ] = tx / jx, ty / jy, tz / jz
+    k[K_KMJ], k[K_CVJ] = p.km / jr, p.cv / jr
+    k[K_WX], k[K_WY], k[K_WZ] = d.wind_enu_mps
+    k[K_TAU_B], k[K_TAU_H], k[K_INV_JR] = p.tau_b, p.tau_h, 1.0 / jr
+    k[K_ROTOR_D : K_ROTOR_D + 4] = d.rotor_torque_nm
+    k[K_GROUND] = 1.0 if p.ground else 0.0
+    return k
 
 
-def rotor_input(p: PlantParams, tau: tuple[float, ...], d: Disturbance) -> tuple[float, ...]:
-    """u_i = (sat(tau_i) + d_i) / j_r, the kernel's held rotor input for applied torques tau."""
-    return tuple((t + di) / p.jr for t, di in zip(tau, d.rotor_torque_nm))
+@jit
+def kernel(vx, vy, vz, ph, th, ps, pr, qr, rr, w1, w2, w3, w4, u1, u2, u3, u4, k):
+    """The paper's model: (V', Phi', Omega', w'), 13 derivatives (P' = V is the input velocity), where
+    u_i = (sat(tau_i) + d_i) / j_r is the rotor's held input acceleration and k the constants vector."""
+    sph = math.sin(ph)
+    cph = math.cos(ph)
+    sth = math.sin(th)
+    cth = math.cos(th)
+    sps = math.sin(ps)
+    cps = math.cos(ps)
+    q1 = w1 * w1
+    q2 = w2 * w2
+    q3 = w3 * w3
+    q4 = w4 * w4
+    # Thrust from the mixing matrix (paper, [T; tau_a] = M w^2): T/m = b/m sum w_i^2.
+    tm = k[K_BM] * (q1 + q2 + q3 + q4)
+    # Translational dynamics V' = -g e_z - C_d/m |V| V + T/m R e_z + D1 (drag on air-relative V).
+    rx = vx - k[K_WX]
+    ry = vy - k[K_WY]
+    rz = vz - k[K_WZ]
+    kd = k[K_CDM] * math.sqrt(rx * rx + ry * ry + rz * rz)
+    csc = cph * sth
+    # Exact ZYX Euler kinematics Phi' = W(Phi) Omega (PAPER-NOTES 6).
+    a = qr * sph + rr * cph
+    icth = 1.0 / cth
+    # Rotational dynamics J Omega' = -Omega x J Omega + sum((-1)^i w_i j_r) Omega x e3 + tau_a,
+    # every term divided by J; tau_a from the mixer: l b (w4^2 - w2^2), l b (w3^2 - w1^2), k_m (...).
+    wg = w2 + w4 - w1 - w3
+    kmj, cvj = k[K_KMJ], k[K_CVJ]
+    return (
+        tm * (csc * cps + sph * sps) - kd * rx + k[K_DAX],
+        tm * (csc * sps - sph * cps) - kd * ry + k[K_DAY],
+        tm * (cph * cth) - k[K_G] - kd * rz + k[K_DAZ],
+        pr + a * sth * icth,
+        qr * cph - rr * sph,
+        a * icth,
+        (k[K_JYZ] * rr + k[K_GX] * wg) * qr + k[K_LX] * (q4 - q2) + k[K_DTX],
+        (k[K_JZX] * rr - k[K_GY] * wg) * pr + k[K_LY] * (q3 - q1) + k[K_DTY],
+        k[K_JXY] * pr * qr + k[K_KZ] * (q2 + q4 - q1 - q3) + k[K_DTZ],
+        # Rotor dynamics j_r w_i' = sat(tau_i) - k_m w_i^2 - c_v w_i + d_i, divided by j_r.
+        u1 - w1 * (kmj * w1 + cvj),
+        u2 - w2 * (kmj * w2 + cvj),
+        u3 - w3 * (kmj * w3 + cvj),
+        u4 - w4 * (kmj * w4 + cvj),
+    )
 
 
 def derivative(
     p: PlantParams, x: tuple[float, ...], tau: tuple[float, ...], d: Disturbance = NO_DISTURBANCE
 ) -> tuple[float, ...]:
-    """x' of the full 16-entry state for applied torques tau (a convenience over `make_kernel`)."""
-    return (x[3], x[4], x[5], *make_kernel(p, d)(*x[3:16], *rotor_input(p, tau, d)))
+    """x' of the full 16-entry state for applied torques tau (a convenience over `kernel`)."""
+    u = tuple((t + di) / p.jr for t, di in zip(tau, d.rotor_torque_nm))
+    return (x[3], x[4], x[5], *kernel(*x[3:16], *u, plant_constants(p, d)))
+
+
+@jit
+def rk4(x, t1: float, t2: float, t3: float, t4: float, k, dt: float):
+    """Classic fixed-step RK4 over the 16 states, stages unrolled into scalars (no temporaries); t_i
+    here are the rotor inputs u_i of `kernel`. Returns the 16 new states."""
+    px, py, pz, vx, vy, vz = x[0], x[1], x[2], x[3], x[4], x[5]
+    ph, th, ps, pr, qr, rr = x[6], x[7], x[8], x[9], x[10], x[11]
+    w1, w2, w3, w4 = x[12], x[13], x[14], x[15]
+    h = 0.5 * dt
+    a1, b1, c1, e1, f1, g1, p1, q1, r1, m1, n1, o1, s1 = kernel(
+        vx, vy, vz, ph, th, ps, pr, qr, rr, w1, w2, w3, w4, t1, t2, t3, t4, k
+    )
+    ux2, uy2, uz2 = vx + h * a1, vy + h * b1, vz + h * c1
+    a2, b2, c2, e2, f2, g2, p2, q2, r2, m2, n2, o2, s2 = kernel(
+        ux2, uy2, uz2, ph + h * e1, th + h * f1, ps + h * g1, pr + h * p1, qr + h * q1, rr + h * r1,
+        w1 + h * m1, w2 + h * n1, w3 + h * o1, w4 + h * s1, t1, t2, t3, t4, k,
+    )  # fmt: skip
+    ux3, uy3, uz3 = vx + h * a2, vy + h * b2, vz + h * c2
+    a3, b3, c3, e3, f3, g3, p3, q3, r3, m3, n3, o3, s3 = kernel(
+        ux3, uy3, uz3, ph + h * e2, th + h * f2, ps + h * g2, pr + h * p2, qr + h * q2, rr + h * r2,
+        w1 + h * m2, w2 + h * n2, w3 + h * o2, w4 + h * s2, t1, t2, t3, t4, k,
+    )  # fmt: skip
+    ux4, uy4, uz4 = vx + dt * a3, vy + dt * b3, vz + dt * c3
+    a4, b4, c4, e4, f4, g4, p4, q4, r4, m4, n4, o4, s4 = kernel(
+        ux4, uy4, uz4, ph + dt * e3, th + dt * f3, ps + dt * g3, pr + dt * p3, qr + dt * q3, rr + dt * r3,
+        w1 + dt * m3, w2 + dt * n3, w3 + dt * o3, w4 + dt * s3, t1, t2, t3, t4, k,
+    )  # fmt: skip
+    c = dt / 6.0
+    return (
+        px + c * (vx + 2.0 * (ux2 + ux3) + ux4),
+        py + c * (vy + 2.0 * (uy2 + uy3) + uy4),
+        pz + c * (vz + 2.0 * (uz2 + uz3) + uz4),
+        vx + c * (a1 + 2.0 * (a2 + a3) + a4),
+        vy + c * (b1 + 2.0 * (b2 + b3) + b4),
+        vz + c * (c1 + 2.0 * (c2 + c3) + c4),
+        ph + c * (e1 + 2.0 * (e2 + e3) + e4),
+        th + c * (f1 + 2.0 * (f2 + f3) + f4),
+        ps + c * (g1 + 2.0 * (g2 + g3) + g4),
+        pr + c * (p1 + 2.0 * (p2 + p3) + p4),
+        qr + c * (q1 + 2.0 * (q2 + q3) + q4),
+        rr + c * (r1 + 2.0 * (r2 + r3) + r4),
+        w1 + c * (m1 + 2.0 * (m2 + m3) + m4),
+        w2 + c * (n1 + 2.0 * (n2 + n3) + n4),
+        w3 + c * (o1 + 2.0 * (o2 + o3) + o4),
+        w4 + c * (s1 + 2.0 * (s2 + s3) + s4),
+    )
+
+
+@jit
+def _sat(t: float, lo: float, hi: float) -> float:
+    return hi if t > hi else lo if t < lo else t
+
+
+@jit
+def plant_step(x, tau, ta, k, dt: float) -> int:
+    """Advance x (16) dt seconds with the commanded motor torques tau (4) held, saturated by sat(.)
+    (paper) into ta (4, the applied torques; a command with a NaN holds the last ta). Returns
+    STEP_* bits: diverged (x left as it was), on the ground, command not finite."""
+    out = 0
+    t1, t2, t3, t4 = tau[0], tau[1], tau[2], tau[3]
+    if t1 != t1 or t2 != t2 or t3 != t3 or t4 != t4:  # NaN never reaches the plant: hold the last
+        t1, t2, t3, t4 = ta[0], ta[1], ta[2], ta[3]
+        out |= STEP_NONFINITE
+    lo, hi = k[K_TAU_B], k[K_TAU_H]
+    t1, t2, t3, t4 = _sat(t1, lo, hi), _sat(t2, lo, hi), _sat(t3, lo, hi), _sat(t4, lo, hi)
+    ta[0], ta[1], ta[2], ta[3] = t1, t2, t3, t4
+    ij, d = k[K_INV_JR], K_ROTOR_D
+    u1, u2, u3, u4 = (t1 + k[d]) * ij, (t2 + k[d + 1]) * ij, (t3 + k[d + 2]) * ij, (t4 + k[d + 3]) * ij
+    try:  # (compiled, a float error is inf or NaN; interpreted, an exception: both are a divergence)
+        n = rk4(x, u1, u2, u3, u4, k, dt)
+    except Exception:
+        return out | STEP_LOST
+    total = 0.0
+    for v in n:
+        total += v
+    if not -_RUNAWAY < total < _RUNAWAY:  # diverged: freeze, the caller reports the time
+        return out | STEP_LOST
+    for i in range(STATE_SIZE):
+        x[i] = n[i]
+    # Rotors are driven one way only (ESC), so a speed never reverses through zero.
+    for i in range(12, 16):
+        if x[i] < 0.0:
+            x[i] = 0.0
+    # Ground contact at z = 0: the ground pushes back, holds the vehicle level and still.
+    if x[2] <= 0.0 and k[K_GROUND] != 0.0:
+        x[2] = x[3] = x[4] = x[5] = 0.0
+        x[6] = x[7] = 0.0
+        x[9] = x[10] = x[11] = 0.0
+        out |= STEP_ON_GROUND
+    return out
 
 
 class Plant:
-    """The integrating plant: holds the state vector, advances it by fixed RK4 steps."""
+    """The integrating plant: holds the state vector, advances it by fixed RK4 steps (compiled)."""
 
     def __init__(self, params: PlantParams, state: State) -> None:
+        from vfc.core.entry import warm
+
+        warm()
         self.params = params
-        self.x: tuple[float, ...] = tuple(state.to_vector())
+        self.xa = np.array(state.to_vector(), dtype=float)  # the state the compiled step advances
+        self.x: tuple[float, ...] = tuple(self.xa.tolist())  # and as Python floats (vfc.plant.state)
+        self._ta = np.zeros(4)
+        self._tau = np.zeros(4)
         self.tau_applied: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
         self.on_ground = False
         self.t = 0.0  # simulated time of the state, s
         self.lost_at: float | None = None  # time the integration diverged (vehicle lost), s
         self.disturbance = NO_DISTURBANCE
         self.nonfinite_commands = 0  # commands with a NaN, replaced by the last applied torques
-        self._kernel = make_kernel(params)
-        self._inv_jr = 1.0 / params.jr
+        self.k = plant_constants(params)
 
     def set_disturbance(self, d: Disturbance) -> None:
         """Hold a disturbance constant from the next step on (zero-order hold); non-finite is refused."""
@@ -209,145 +275,29 @@ class Plant:
         if not finite(*values):
             raise NonFiniteInput(f"disturbance with a non-finite field refused: {d}")
         self.disturbance = d
-        self._kernel = make_kernel(self.params, d)
+        self.k = plant_constants(self.params, d)
 
     def state(self) -> State:
         return State.from_vector(self.x)
 
     def set_state(self, state: State) -> None:
-        self.x = tuple(state.to_vector())
+        self.xa[:] = state.to_vector()
+        self.x = tuple(self.xa.tolist())
         self.lost_at = None
 
     def step(self, tau_cmd: tuple[float, ...] | list[float], dt: float) -> None:
         """Advance dt seconds with the commanded motor torques held, saturated by sat(.) (paper)."""
         if self.lost_at is not None:
             return
-        p = self.params
-        lo, hi = p.tau_b, p.tau_h
-        t1, t2, t3, t4 = tau_cmd
-        if t1 != t1 or t2 != t2 or t3 != t3 or t4 != t4:  # NaN never reaches the plant: hold the last
-            t1, t2, t3, t4 = self.tau_applied
+        tau = self._tau
+        tau[:] = tau_cmd
+        r = plant_step(self.xa, tau, self._ta, self.k, dt)
+        self.tau_applied = tuple(self._ta.tolist())  # type: ignore[assignment]
+        if r & STEP_NONFINITE:
             self.nonfinite_commands += 1
-        t1 = hi if t1 > hi else lo if t1 < lo else t1
-        t2 = hi if t2 > hi else lo if t2 < lo else t2
-        t3 = hi if t3 > hi else lo if t3 < lo else t3
-        t4 = hi if t4 > hi else lo if t4 < lo else t4
-        self.tau_applied = (t1, t2, t3, t4)
-        d1, d2, d3, d4 = self.disturbance.rotor_torque_nm
-        ij = self._inv_jr
-        try:
-            n = self._rk4(self.x, (t1 + d1) * ij, (t2 + d2) * ij, (t3 + d3) * ij, (t4 + d4) * ij, dt)
-        except (ValueError, OverflowError, ZeroDivisionError):
-            n = None
-        if n is None or not -_RUNAWAY < sum(n) < _RUNAWAY:  # diverged: freeze, report the time
+        if r & STEP_LOST:
             self.lost_at = self.t
             return
         self.t += dt
-        # Rotors are driven one way only (ESC), so a speed never reverses through zero.
-        if n[12] < 0.0:
-            n[12] = 0.0
-        if n[13] < 0.0:
-            n[13] = 0.0
-        if n[14] < 0.0:
-            n[14] = 0.0
-        if n[15] < 0.0:
-            n[15] = 0.0
-        # Ground contact at z = 0: the ground pushes back, holds the vehicle level and still.
-        if n[2] <= 0.0 and p.ground:
-            n[2] = n[3] = n[4] = n[5] = 0.0
-            n[6] = n[7] = 0.0
-            n[9] = n[10] = n[11] = 0.0
-            self.on_ground = True
-        else:
-            self.on_ground = False
-        self.x = tuple(n)
-
-    def _rk4(
-        self, x: tuple[float, ...], t1: float, t2: float, t3: float, t4: float, dt: float
-    ) -> list[float]:  # t_i here are the rotor inputs u_i of `make_kernel`
-        """Classic fixed-step RK4 over the 16 states, stages unrolled into scalars (no temporaries)."""
-        f = self._kernel
-        px, py, pz, vx, vy, vz, ph, th, ps, pr, qr, rr, w1, w2, w3, w4 = x
-        h = 0.5 * dt
-        a1, b1, c1, e1, f1, g1, p1, q1, r1, m1, n1, o1, s1 = f(
-            vx, vy, vz, ph, th, ps, pr, qr, rr, w1, w2, w3, w4, t1, t2, t3, t4
-        )
-        ux2, uy2, uz2 = vx + h * a1, vy + h * b1, vz + h * c1
-        a2, b2, c2, e2, f2, g2, p2, q2, r2, m2, n2, o2, s2 = f(
-            ux2,
-            uy2,
-            uz2,
-            ph + h * e1,
-            th + h * f1,
-            ps + h * g1,
-            pr + h * p1,
-            qr + h * q1,
-            rr + h * r1,
-            w1 + h * m1,
-            w2 + h * n1,
-            w3 + h * o1,
-            w4 + h * s1,
-            t1,
-            t2,
-            t3,
-            t4,
-        )
-        ux3, uy3, uz3 = vx + h * a2, vy + h * b2, vz + h * c2
-        a3, b3, c3, e3, f3, g3, p3, q3, r3, m3, n3, o3, s3 = f(
-            ux3,
-            uy3,
-            uz3,
-            ph + h * e2,
-            th + h * f2,
-            ps + h * g2,
-            pr + h * p2,
-            qr + h * q2,
-            rr + h * r2,
-            w1 + h * m2,
-            w2 + h * n2,
-            w3 + h * o2,
-            w4 + h * s2,
-            t1,
-            t2,
-            t3,
-            t4,
-        )
-        ux4, uy4, uz4 = vx + dt * a3, vy + dt * b3, vz + dt * c3
-        a4, b4, c4, e4, f4, g4, p4, q4, r4, m4, n4, o4, s4 = f(
-            ux4,
-            uy4,
-            uz4,
-            ph + dt * e3,
-            th + dt * f3,
-            ps + dt * g3,
-            pr + dt * p3,
-            qr + dt * q3,
-            rr + dt * r3,
-            w1 + dt * m3,
-            w2 + dt * n3,
-            w3 + dt * o3,
-            w4 + dt * s3,
-            t1,
-            t2,
-            t3,
-            t4,
-        )
-        k = dt / 6.0
-        return [
-            px + k * (vx + 2.0 * (ux2 + ux3) + ux4),
-            py + k * (vy + 2.0 * (uy2 + uy3) + uy4),
-            pz + k * (vz + 2.0 * (uz2 + uz3) + uz4),
-            vx + k * (a1 + 2.0 * (a2 + a3) + a4),
-            vy + k * (b1 + 2.0 * (b2 + b3) + b4),
-            vz + k * (c1 + 2.0 * (c2 + c3) + c4),
-            ph + k * (e1 + 2.0 * (e2 + e3) + e4),
-            th + k * (f1 + 2.0 * (f2 + f3) + f4),
-            ps + k * (g1 + 2.0 * (g2 + g3) + g4),
-            pr + k * (p1 + 2.0 * (p2 + p3) + p4),
-            qr + k * (q1 + 2.0 * (q2 + q3) + q4),
-            rr + k * (r1 + 2.0 * (r2 + r3) + r4),
-            w1 + k * (m1 + 2.0 * (m2 + m3) + m4),
-            w2 + k * (n1 + 2.0 * (n2 + n3) + n4),
-            w3 + k * (o1 + 2.0 * (o2 + o3) + o4),
-            w4 + k * (s1 + 2.0 * (s2 + s3) + s4),
-        ]
+        self.on_ground = bool(r & STEP_ON_GROUND)
+        self.x = tuple(self.xa.tolist())

@@ -1,0 +1,154 @@
+"""The compiled core's entry points: the controller tick of either kind, and the flight loop that
+`vfc sim` (one vehicle, serial) and the batch (N vehicles, numba prange) run; `warm` compiles or loads
+them once per process.
+
+A flight loop call flies ticks [k0, k1) of each vehicle, tick by tick as vfc.sim.simulate defines the
+scenario: the pulse switches the held plant constants, the controller runs on the state at t, a
+non-finite command is replaced by the vehicle's last good one, the plant steps (not after the last
+row), and the row (layout ROW_*) is written at out[k - r0, :, i].
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from vfc.control.cascade import nftsm_tick
+from vfc.control.pid import pid_tick
+from vfc.core.layout import (
+    C_EULER_D, C_SIZE, C_TAU, G_KIND, G_SIZE, GOAL_SIZE, K_SIZE, K_TAU_B, K_TAU_H, KIND_PID, ROW_EULER,
+    ROW_EULER_D, ROW_GOAL, ROW_POS, ROW_SIZE, ROW_T, ROW_TAU, ROW_TAU_CMD, ROW_W, ROW_YAW_D, S_BAD,
+    S_LOST_AT, S_ON_GROUND, S_SIZE, S_T, SP_ACC, SP_POS, SP_SIZE, SP_VEL, SP_YAW, STEP_LOST,
+    STEP_ON_GROUND,
+)  # fmt: skip
+from vfc.jit import jit, prange, warm as _warm
+from vfc.plant.dynamics import plant_step
+from vfc.plant.state import STATE_SIZE, W1, X, YAW, ROLL
+
+NAV_DIVIDER = 4  # (vfc.control.reference.NAV_DIVIDER: the navigator's setpoint every 4th tick)
+
+
+@jit
+def control_tick(x, sp, c, g, dt: float) -> None:
+    """The controller the gains vector names (G_KIND): the NFTSM cascade or the PID baseline."""
+    if g[G_KIND] == KIND_PID:
+        pid_tick(x, sp, c, g, dt)
+    else:
+        nftsm_tick(x, sp, c, g, dt)
+
+
+@jit
+def _follow(nav, out, tau_s: float) -> None:
+    """Setpoint.ahead: the navigator's setpoint nav moved tau_s along its own velocity and acceleration."""
+    h = 0.5 * tau_s
+    for a in range(3):
+        p, v, acc = nav[SP_POS + a], nav[SP_VEL + a], nav[SP_ACC + a]
+        out[SP_POS + a] = p + (v + h * acc) * tau_s
+        out[SP_VEL + a] = v + acc * tau_s
+        out[SP_ACC + a] = acc
+    out[SP_YAW] = nav[SP_YAW]
+
+
+@jit
+def fly_vehicle(i, k0, k1, r0, steps, dt, xs, cs, gs, calm, pulse, t_on, t_off, sps, goal, last, tas, st, out):
+    """Ticks [k0, k1) of vehicle i (see the module docstring); sps[i, 0] is its navigator setpoint,
+    sps[i, 1] the scratch the per-tick follow writes."""
+    x, c, g, ta, lg, s = xs[i], cs[i], gs[i], tas[i], last[i], st[i]
+    nav, spf = sps[i, 0], sps[i, 1]
+    moving = False
+    for a in range(3):
+        if nav[SP_VEL + a] != 0.0 or nav[SP_ACC + a] != 0.0:
+            moving = True
+    for k in range(k0, k1):
+        t = k * dt
+        kk = pulse[i] if t_on[i] <= t < t_off[i] else calm[i]
+        j = k % NAV_DIVIDER
+        sp = nav
+        if moving and j != 0:
+            _follow(nav, spf, j * dt)
+            sp = spf
+        control_tick(x, sp, c, g, dt)
+        t1, t2, t3, t4 = c[C_TAU], c[C_TAU + 1], c[C_TAU + 2], c[C_TAU + 3]
+        if math.isfinite(t1) and math.isfinite(t2) and math.isfinite(t3) and math.isfinite(t4):
+            lg[0], lg[1], lg[2], lg[3] = t1, t2, t3, t4
+        else:  # NaN never reaches the plant
+            t1, t2, t3, t4 = lg[0], lg[1], lg[2], lg[3]
+            s[S_BAD] += 1.0
+        row = out[k - r0, :, i]
+        row[ROW_T] = t
+        for a in range(3):
+            row[ROW_POS + a] = x[X + a]
+            row[ROW_EULER + a] = x[ROLL + a]
+            row[ROW_GOAL + a] = goal[i, a]
+            row[ROW_EULER_D + a] = c[C_EULER_D + a]
+        row[ROW_YAW_D] = goal[i, 3]
+        for a in range(4):
+            row[ROW_W + a] = x[W1 + a]
+        row[ROW_TAU_CMD], row[ROW_TAU_CMD + 1], row[ROW_TAU_CMD + 2], row[ROW_TAU_CMD + 3] = t1, t2, t3, t4
+        if k < steps:
+            if s[S_LOST_AT] != s[S_LOST_AT]:  # (a lost plant stays frozen, its applied torques too)
+                r = plant_step(x, lg, ta, kk, dt)  # (lg: the torques just commanded, or held)
+                if r & STEP_LOST:
+                    s[S_LOST_AT] = s[S_T]
+                else:
+                    s[S_T] += dt
+                    s[S_ON_GROUND] = 1.0 if r & STEP_ON_GROUND else 0.0
+            for a in range(4):
+                row[ROW_TAU + a] = ta[a]
+        else:
+            lo, hi = kk[K_TAU_B], kk[K_TAU_H]
+            row[ROW_TAU] = min(max(t1, lo), hi)
+            row[ROW_TAU + 1] = min(max(t2, lo), hi)
+            row[ROW_TAU + 2] = min(max(t3, lo), hi)
+            row[ROW_TAU + 3] = min(max(t4, lo), hi)
+
+
+@jit
+def fly(k0, k1, r0, steps, dt, xs, cs, gs, calm, pulse, t_on, t_off, sps, goal, last, tas, st, out) -> None:
+    """Every vehicle of the arrays, one after the other (vfc sim: one vehicle)."""
+    for i in range(xs.shape[0]):
+        fly_vehicle(i, k0, k1, r0, steps, dt, xs, cs, gs, calm, pulse, t_on, t_off, sps, goal, last, tas, st, out)
+
+
+@jit(parallel=True)
+def fly_parallel(k0, k1, r0, steps, dt, xs, cs, gs, calm, pulse, t_on, t_off, sps, goal, last, tas, st, out
+                 ) -> None:
+    """Every vehicle of the arrays, spread over numba's threads (prange): the batch."""
+    for i in prange(xs.shape[0]):
+        fly_vehicle(i, k0, k1, r0, steps, dt, xs, cs, gs, calm, pulse, t_on, t_off, sps, goal, last, tas, st, out)
+
+
+def flight_arrays(n: int, rows: int) -> dict[str, np.ndarray]:
+    """Zeroed arrays of a flight of n vehicles with an out buffer of `rows` rows (names: fly's args)."""
+    return {
+        "xs": np.zeros((n, STATE_SIZE)),
+        "cs": np.zeros((n, C_SIZE)),
+        "gs": np.zeros((n, G_SIZE)),
+        "calm": np.zeros((n, K_SIZE)),
+        "pulse": np.zeros((n, K_SIZE)),
+        "t_on": np.zeros(n),
+        "t_off": np.zeros(n),
+        "sps": np.zeros((n, 2, SP_SIZE)),
+        "goal": np.zeros((n, GOAL_SIZE)),
+        "last": np.zeros((n, 4)),
+        "tas": np.zeros((n, 4)),
+        "st": np.zeros((n, S_SIZE)),
+        "out": np.zeros((rows, ROW_SIZE, n)),  # rows x columns x vehicles
+    }
+
+
+ARGS = ("xs", "cs", "gs", "calm", "pulse", "t_on", "t_off", "sps", "goal", "last", "tas", "st", "out")
+
+
+def warm(batch: bool = False) -> float:
+    """Compile (or load from numba's cache) the core's entry points once per process: the controller
+    tick, the plant step, the serial flight loop, and with batch=True the parallel one too."""
+    a = flight_arrays(1, 1)
+    x, c, g, sp = a["xs"][0], a["cs"][0], a["gs"][0], a["sps"][0, 0]
+    loop = (0, 0, 0, 0, 0.001, *(a[k] for k in ARGS))
+    calls = [(control_tick, (x, sp, c, g, 0.001)), (plant_step, (x, a["last"][0], a["tas"][0], a["calm"][0], 0.001)),
+             (fly, loop)]  # fmt: skip
+    if batch:
+        calls.append((fly_parallel, loop))
+    return _warm(calls)
