@@ -13,6 +13,7 @@ from vfc import config
 from vfc.control.cascade import Cascade
 from vfc.metrics import flight_metrics
 from vfc.plant.dynamics import Plant, PlantParams
+from vfc.scenario import Scenario
 from vfc.sim import simulate
 
 BAND = 0.02
@@ -149,26 +150,22 @@ def test_rows_start_at_zero_and_reach_the_duration_one_per_tick(consistent_cfg, 
 # --- saturation in a flight that saturates hard -------------------------------------------------
 
 
-def test_applied_torque_never_leaves_the_bounds_while_the_command_is_far_outside(paper_cfg, monkeypatch):
-    """The paper's gains command tens of N m against tau_h = 0.1: the plant applies only [tau_b, tau_h]."""
-    seen: list[tuple[float, ...]] = []
-    commanded: list[tuple[float, ...]] = []
-    original = Plant.step
-
-    def recording_step(self, tau_cmd, dt):
-        commanded.append(tuple(tau_cmd))
-        original(self, tau_cmd, dt)
-        seen.append(tuple(self.tau_applied))
-
-    monkeypatch.setattr(Plant, "step", recording_step)
-    simulate(paper_cfg, 3.0)
+def test_applied_torque_never_leaves_the_bounds_while_the_command_is_far_outside(paper_cfg):
+    """The paper's gains command tens of N m against tau_h = 0.1: the plant applies only [tau_b, tau_h]
+    (the compiled flight loop's rows: commanded and applied torques of every tick)."""
+    r = simulate(paper_cfg, 3.0)
     s = paper_cfg.scenario
-    assert len(seen) == 3000
-    cmd = np.array(commanded)
+    assert len(r.rows) == 3001
+    cmd = np.array([r.column(f"tau_cmd{i}") for i in range(1, 5)]).T
     assert cmd.max() > 100 * s.tau_h and cmd.min() < -100 * s.tau_h  # it saturates hard, both ways
-    applied = np.array(seen)
+    applied = np.array([r.column(f"tau{i}") for i in range(1, 5)]).T
     assert applied.max() <= s.tau_h and applied.min() >= s.tau_b
     np.testing.assert_array_equal(applied, np.clip(cmd, s.tau_b, s.tau_h))
+    # and the live plant, stepped on its own, saturates the same way
+    plant = Plant(PlantParams.from_config(paper_cfg), Scenario.from_config(paper_cfg).initial)
+    for tau in cmd[:200]:
+        plant.step(tuple(tau), paper_cfg.sim.dt)
+        assert s.tau_b <= min(plant.tau_applied) and max(plant.tau_applied) <= s.tau_h
 
 
 # --- paper preset, realistic bound: runs and reports honestly -----------------------------------
@@ -227,37 +224,36 @@ def test_paper_with_unbounded_torque_flies_but_its_gains_overshoot_in_the_plane(
 # --- non-finite commands never reach the plant --------------------------------------------------
 
 
-def test_a_non_finite_command_is_replaced_before_the_plant(consistent_cfg, monkeypatch):
+def test_a_non_finite_command_is_replaced_before_the_plant(consistent_cfg):
+    """The compiled flight loop's gate: a tick whose command is not finite (here: a NaN setpoint for
+    that tick, the controller's state put back afterwards) hands the plant the last good command."""
+    from vfc.core.entry import ARGS, flight_arrays, fly
+    from vfc.core.layout import ROW_EULER_D, ROW_TAU_CMD, S_BAD, S_LOST_AT, SP_POS
+    from vfc.sim import load_vehicle
+
     bad_ticks = {100: math.nan, 101: math.inf, 102: -math.inf, 250: math.nan}
-    original_update = Cascade.update
-    original_step = Plant.step
-    tick = {"n": 0}
-    received: list[tuple[float, ...]] = []
-    good: list[tuple[float, ...]] = []
-
-    def faulty_update(self, x, sp, dt):
-        tau = original_update(self, x, sp, dt)
-        k = tick["n"]
-        tick["n"] += 1
+    dt, steps = consistent_cfg.sim.dt, 500
+    a = flight_arrays(1, steps + 1)
+    load_vehicle(a, 0, consistent_cfg)
+    args = [a[k] for k in ARGS]
+    nav = a["sps"][0, 0]
+    for k in range(steps + 1):
         if k in bad_ticks:
-            return (tau[0], bad_ticks[k], tau[2], tau[3])
-        good.append(tuple(tau))
-        return tau
-
-    def recording_step(self, tau_cmd, dt):
-        received.append(tuple(tau_cmd))
-        original_step(self, tau_cmd, dt)
-
-    monkeypatch.setattr(Cascade, "update", faulty_update)
-    monkeypatch.setattr(Plant, "step", recording_step)
-    r = simulate(consistent_cfg, 0.5)
-    assert r.nonfinite_ticks == len(bad_ticks)
-    assert r.lost_at_s is None
-    assert all(math.isfinite(v) for cmd in received for v in cmd)
+            good_sp, good_c = nav.copy(), a["cs"].copy()
+            nav[SP_POS] = bad_ticks[k]
+            fly(k, k + 1, 0, steps, dt, *args)
+            nav[:], a["cs"][:] = good_sp, good_c
+        else:
+            fly(k, k + 1, 0, steps, dt, *args)
+    rows = a["out"][:, :ROW_EULER_D, 0]  # (the telemetry columns)
+    cmd = rows[:, ROW_TAU_CMD : ROW_TAU_CMD + 4]  # the command handed to the plant
+    assert a["st"][0, S_BAD] == len(bad_ticks)
+    assert math.isnan(a["st"][0, S_LOST_AT])
+    assert np.isfinite(rows).all()
     # the replacement is the last good command
-    assert received[100] == received[101] == received[102] == received[99]
-    assert received[250] == received[249]
-    assert all(math.isfinite(v) for row in r.rows for v in row)
+    assert (cmd[100] == cmd[99]).all() and (cmd[101] == cmd[99]).all() and (cmd[102] == cmd[99]).all()
+    assert (cmd[250] == cmd[249]).all()
+    assert not (cmd[99] == cmd[98]).all() and not (cmd[103] == cmd[99]).all()  # (the others are fresh)
 
 
 def test_the_printed_rotor_inertia_is_what_makes_the_unbounded_paper_overshoot(

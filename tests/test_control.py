@@ -122,7 +122,7 @@ def test_scaled_lambda_is_odd_lipschitz_and_its_slope_is_its_derivative(e, beta)
 def test_fused_nftsm_agrees_with_surface_and_reaching_law(e, de, form, beta):
     axis = Axis.make(8.0, beta, 10.0, 1.0, 1.0, 3, 5, 0.6, ES, form)
     lam = Lambda.make(beta, 3, 5, ES, form)
-    s, v = nftsm(e, de, axis)
+    s, v = nftsm(e, de, axis.packed(), 0)
     s_ref = surface(e, de, 8.0, lam)
     assert s == pytest.approx(s_ref, rel=1e-12, abs=1e-15)
     assert v == pytest.approx(reaching_law(e, de, s_ref, 8.0, 10.0, 1.0, 0.6, lam), rel=1e-12, abs=1e-12)
@@ -159,10 +159,10 @@ def test_zero_error_commands_hover_thrust_and_zero_tilt(consistent_cfg, yaw):
     g = PositionGains.from_config(consistent_cfg)
     v = consistent_cfg.vehicle
     here = (0.5, 0.8, 1.0)
-    u1, s1 = position_law(here, (0.0, 0.0, 0.0), here, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), g)
+    u1, s1 = position_law(here, (0.0, 0.0, 0.0), here, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), g.packed(), 0)
     assert s1 == (0.0, 0.0, 0.0)
     assert u1 == pytest.approx((0.0, 0.0, v.gravity), abs=1e-12)
-    thrust, roll_d, pitch_d, limited = invert_thrust(u1, yaw, g)
+    thrust, roll_d, pitch_d, limited = invert_thrust(u1, yaw, g.packed(), 0)
     assert thrust == pytest.approx(v.mass * v.gravity, rel=1e-12)
     assert (roll_d, pitch_d) == pytest.approx((0.0, 0.0), abs=1e-12)
     assert not limited
@@ -182,7 +182,7 @@ def test_position_law_is_the_papers_u1(cfg, err, vel, acc_d, d_hat):
     pos_d = (0.5, 0.8, 1.0)
     vel_d = (0.1, -0.2, 0.3)
     pos = tuple(a + b for a, b in zip(pos_d, err))
-    u1, s1 = position_law(pos, tuple(vel), pos_d, vel_d, tuple(acc_d), tuple(d_hat), g)
+    u1, s1 = position_law(pos, tuple(vel), pos_d, vel_d, tuple(acc_d), tuple(d_hat), g.packed(), 0)
     speed = math.sqrt(sum(x * x for x in vel))
     axes = (
         (c.alpha_x, c.beta_x, c.gamma_x, c.xi_x),
@@ -207,7 +207,7 @@ def test_position_law_pushes_back_towards_the_setpoint(consistent_cfg, axis, off
     pos = list(pos_d)
     pos[axis] += offset
     zero = (0.0, 0.0, 0.0)
-    u1, _ = position_law(tuple(pos), zero, pos_d, zero, zero, zero, g)
+    u1, _ = position_law(tuple(pos), zero, pos_d, zero, zero, zero, g.packed(), 0)
     hover = np.array([0.0, 0.0, consistent_cfg.vehicle.gravity])
     assert (np.array(u1) - hover)[axis] * offset < 0.0
 
@@ -223,7 +223,7 @@ def test_thrust_inversion_reproduces_u1_or_limits_it_without_turning_it(ux, uy, 
     cfg = config.build({})
     g = PositionGains.from_config(cfg)
     c, m = cfg.position, cfg.vehicle.mass
-    thrust, roll_d, pitch_d, limited = invert_thrust((ux, uy, uz), yaw, g)
+    thrust, roll_d, pitch_d, limited = invert_thrust((ux, uy, uz), yaw, g.packed(), 0)
     a = thrust / m * paper_R(roll_d, pitch_d, yaw) @ E3  # what the vehicle will get at that attitude
     tilt = math.acos(max(-1.0, min(1.0, a[2] / np.linalg.norm(a))))
     assert tilt <= c.tilt_max + 1e-9
@@ -248,9 +248,9 @@ def test_inversion_signs_follow_enu_flu():
     """A request east (+x) at yaw 0 is a positive pitch; north (+y) a negative roll (ENU/FLU, ZYX)."""
     cfg = config.build({})
     g = PositionGains.from_config(cfg)
-    _, roll_d, pitch_d, _ = invert_thrust((2.0, 0.0, 9.8), 0.0, g)
+    _, roll_d, pitch_d, _ = invert_thrust((2.0, 0.0, 9.8), 0.0, g.packed(), 0)
     assert pitch_d > 0.0 and roll_d == pytest.approx(0.0, abs=1e-12)
-    _, roll_d, pitch_d, _ = invert_thrust((0.0, 2.0, 9.8), 0.0, g)
+    _, roll_d, pitch_d, _ = invert_thrust((0.0, 2.0, 9.8), 0.0, g.packed(), 0)
     assert roll_d < 0.0 and pitch_d == pytest.approx(0.0, abs=1e-12)
 
 
@@ -293,7 +293,7 @@ def test_attitude_torque_gives_the_plant_the_acceleration_the_law_designs(
     p = PlantParams.from_config(cfg)
     ref = tuple(a + b for a, b in zip(euler, ref_off))
     dref, ddref, d_hat = (0.2, -0.1, 0.05), (1.0, -2.0, 0.5), (0.3, -0.2, 0.1)
-    tau_a, _ = attitude_law(tuple(euler), tuple(rate), tuple(w), ref, dref, ddref, d_hat, g)
+    tau_a, _ = attitude_law(tuple(euler), tuple(rate), tuple(w), ref, dref, ddref, d_hat, g.packed(), 0)
     # The rotors' own torque is M w^2; a body-torque disturbance makes up the rest of tau_a.
     rotor_torque = mix(tuple(x * x for x in w), p.b, p.arm, p.km)[1:]
     extra = Disturbance(torque_body_nm=tuple(t - r for t, r in zip(tau_a, rotor_torque)))
@@ -325,7 +325,7 @@ def test_attitude_law_is_silent_at_zero_error(consistent_cfg):
         g = AttitudeGains.from_config(config.with_value(consistent_cfg, "ATT_KINEMATICS", kin))
         zero = (0.0, 0.0, 0.0)
         w = (87.0,) * 4
-        tau_a, s2 = attitude_law((0.0, 0.0, 0.1), zero, w, (0.0, 0.0, 0.1), zero, zero, zero, g)
+        tau_a, s2 = attitude_law((0.0, 0.0, 0.1), zero, w, (0.0, 0.0, 0.1), zero, zero, zero, g.packed(), 0)
         assert tau_a == pytest.approx(zero, abs=1e-15)
         assert s2 == pytest.approx(zero, abs=1e-15)
 
@@ -335,9 +335,9 @@ def test_yaw_error_takes_the_short_way_round(consistent_cfg):
     zero = (0.0, 0.0, 0.0)
     w = (87.0,) * 4
     # At yaw +3.1 asked for -3.1: the short way is +0.083 rad (through pi), so the torque is positive.
-    tau_a, _ = attitude_law((0.0, 0.0, 3.1), zero, w, (0.0, 0.0, -3.1), zero, zero, zero, g)
+    tau_a, _ = attitude_law((0.0, 0.0, 3.1), zero, w, (0.0, 0.0, -3.1), zero, zero, zero, g.packed(), 0)
     assert tau_a[2] > 0.0
-    near, _ = attitude_law((0.0, 0.0, 0.0), zero, w, (0.0, 0.0, 2 * math.pi - 6.2), zero, zero, zero, g)
+    near, _ = attitude_law((0.0, 0.0, 0.0), zero, w, (0.0, 0.0, 2 * math.pi - 6.2), zero, zero, zero, g.packed(), 0)
     assert tau_a[2] == pytest.approx(near[2], rel=1e-6)
 
 
@@ -348,20 +348,20 @@ def test_yaw_error_takes_the_short_way_round(consistent_cfg):
 def alloc(consistent_cfg):
     a = Allocation.from_config(consistent_cfg)
     p = PlantParams.from_config(consistent_cfg)
-    w_max = allocate(1e4, 0.0, 0.0, 0.0, a)[0]
+    w_max = allocate(1e4, 0.0, 0.0, 0.0, a.packed(), 0)[0]
     return a, p, w_max
 
 
 def test_allocation_ceiling_is_a_speed_the_torque_bound_can_hold_and_above_hover(alloc, consistent_cfg):
     a, p, w_max = alloc
-    assert allocate(1e4, 0.0, 0.0, 0.0, a) == (w_max,) * 4
+    assert allocate(1e4, 0.0, 0.0, 0.0, a.packed(), 0) == (w_max,) * 4
     assert p.km * w_max**2 + p.cv * w_max <= consistent_cfg.scenario.tau_h
     assert w_max > 1.2 * p.hover_speed()
 
 
 def test_allocation_at_hover_is_four_equal_hover_speeds(alloc):
     a, p, _ = alloc
-    w = allocate(p.mass * p.gravity, 0.0, 0.0, 0.0, a)
+    w = allocate(p.mass * p.gravity, 0.0, 0.0, 0.0, a.packed(), 0)
     assert w == pytest.approx((p.hover_speed(),) * 4, rel=1e-12)
 
 
@@ -369,7 +369,7 @@ def test_allocation_at_hover_is_four_equal_hover_speeds(alloc):
 def test_allocation_inverts_the_mixer_where_feasible(alloc, frac):
     a, p, w_max = alloc
     wsq = [f * w_max**2 for f in frac]
-    w = allocate(*mix(tuple(wsq), p.b, p.arm, p.km), a)
+    w = allocate(*mix(tuple(wsq), p.b, p.arm, p.km), a.packed(), 0)
     np.testing.assert_allclose(np.square(w), wsq, rtol=1e-9)
 
 
@@ -381,7 +381,7 @@ def test_allocation_inverts_the_mixer_where_feasible(alloc, frac):
 )
 def test_allocation_never_leaves_zero_to_w_max(alloc, thrust, t1, t2, t3):
     a, _, w_max = alloc
-    w = allocate(thrust, t1, t2, t3, a)
+    w = allocate(thrust, t1, t2, t3, a.packed(), 0)
     assert all(0.0 <= x <= w_max * (1 + 1e-12) for x in w)
     assert all(math.isfinite(x) for x in w)
 
@@ -395,7 +395,7 @@ def test_allocation_keeps_roll_pitch_torque_when_the_collective_saturates(alloc,
     a, p, w_max = alloc
     thrust_max = 4 * p.b * w_max**2
     for thrust in (2.0 * thrust_max, 0.999 * thrust_max, 0.0, -5.0):  # above the top, below zero
-        w = allocate(thrust, t1, t2, t3, a)
+        w = allocate(thrust, t1, t2, t3, a.packed(), 0)
         got, r1, r2, r3 = mix(tuple(x * x for x in w), p.b, p.arm, p.km)
         assert r1 == pytest.approx(t1, abs=1e-9)
         assert r2 == pytest.approx(t2, abs=1e-9)
@@ -408,7 +408,7 @@ def test_allocation_keeps_roll_pitch_torque_when_the_collective_saturates(alloc,
 def test_allocation_scales_roll_and_pitch_together_when_they_alone_do_not_fit(alloc):
     a, p, w_max = alloc
     t1, t2 = 1.0, -0.5  # far beyond what w_max can produce
-    w = allocate(p.mass * p.gravity, t1, t2, 0.0, a)
+    w = allocate(p.mass * p.gravity, t1, t2, 0.0, a.packed(), 0)
     _, r1, r2, _ = mix(tuple(x * x for x in w), p.b, p.arm, p.km)
     assert r1 / r2 == pytest.approx(t1 / t2, rel=1e-9)  # the torque direction is kept
     assert r1 > 0.0 and r2 < 0.0
@@ -422,7 +422,7 @@ def test_rotor_law_at_hover_asks_exactly_the_holding_torque(cfg):
     g = RotorGains.from_config(cfg)
     p = PlantParams.from_config(cfg)
     w = p.hover_speed()
-    tau, integ, z = rotor_law(w, w, 0.0, 0.0, 0.0, g, 0.001)
+    tau, integ, z = rotor_law(w, w, 0.0, 0.0, 0.0, g.packed(), 0, 0.001)
     assert tau == pytest.approx(p.hover_torque(), rel=1e-12)
     assert (integ, z) == (0.0, 0.0)
 
@@ -431,8 +431,8 @@ def test_rotor_law_speeds_up_a_slow_rotor_and_slows_a_fast_one(consistent_cfg):
     g = RotorGains.from_config(consistent_cfg)
     p = PlantParams.from_config(consistent_cfg)
     w = p.hover_speed()
-    slow, _, _ = rotor_law(w - 5.0, w, 0.0, 0.0, 0.0, g, 0.001)
-    fast, _, _ = rotor_law(w + 5.0, w, 0.0, 0.0, 0.0, g, 0.001)
+    slow, _, _ = rotor_law(w - 5.0, w, 0.0, 0.0, 0.0, g.packed(), 0, 0.001)
+    fast, _, _ = rotor_law(w + 5.0, w, 0.0, 0.0, 0.0, g.packed(), 0, 0.001)
     assert slow > p.km * (w - 5) ** 2 + p.cv * (w - 5)
     assert fast < p.km * (w + 5) ** 2 + p.cv * (w + 5)
 
@@ -441,10 +441,10 @@ def test_antiwindup_stops_the_integral_while_saturated_in_the_asked_direction(co
     on = RotorGains.from_config(consistent_cfg)
     off = RotorGains.from_config(config.with_value(consistent_cfg, "CTL_ANTIWINDUP", False))
     w, w_d = 20.0, 190.0  # far too slow: the law asks more than tau_h
-    tau, integ_on, _ = rotor_law(w, w_d, 0.0, 0.0, 0.0, on, 0.001)
+    tau, integ_on, _ = rotor_law(w, w_d, 0.0, 0.0, 0.0, on.packed(), 0, 0.001)
     assert tau > consistent_cfg.scenario.tau_h
     assert integ_on == 0.0
-    _, integ_off, _ = rotor_law(w, w_d, 0.0, 0.0, 0.0, off, 0.001)
+    _, integ_off, _ = rotor_law(w, w_d, 0.0, 0.0, 0.0, off.packed(), 0, 0.001)
     assert integ_off == pytest.approx((w - w_d) * 0.001)
 
 
@@ -460,7 +460,7 @@ def _fly_rotors(cfg, w_d: float, seconds: float):
         w = plant.state().rotor_rads
         tau = [0.0] * 4
         for i in range(4):
-            tau[i], integ[i], z[i] = rotor_law(w[i], w_d, 0.0, integ[i], z[i], g, 0.001)
+            tau[i], integ[i], z[i] = rotor_law(w[i], w_d, 0.0, integ[i], z[i], g.packed(), 0, 0.001)
         plant.step(tau, 0.001)
         applied.append(plant.tau_applied)
     return p, plant.state().rotor_rads, applied

@@ -6,12 +6,12 @@ import math
 from dataclasses import dataclass
 
 from vfc.config import Config
-from vfc.core.layout import AL_INV_2LB, AL_INV_4B, AL_INV_4KM, AL_WSQ_MAX
+from vfc.core.layout import Packed, AL_INV_2LB, AL_INV_4B, AL_INV_4KM, AL_WSQ_MAX
 from vfc.jit import jit
 
 
 @dataclass(frozen=True, slots=True)
-class Allocation:
+class Allocation(Packed):
     """Inverse of the paper's mixing matrix, and the largest squared speed the torque bound can hold."""
 
     inv_4b: float

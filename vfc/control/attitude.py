@@ -8,7 +8,7 @@ from dataclasses import dataclass
 from vfc.choices import Kinematics
 from vfc.config import Config
 from vfc.control.nftsm import Axis, nftsm
-from vfc.core.layout import A_AXES, A_EXACT, A_JR, A_JX, A_JY, A_JZ, AXIS_SIZE
+from vfc.core.layout import Packed, A_AXES, A_EXACT, A_JR, A_JX, A_JY, A_JZ, AXIS_SIZE
 from vfc.jit import jit
 from vfc.numeric import wrap_pi
 
@@ -16,7 +16,7 @@ wrap_pi_c = jit(wrap_pi)  # the angle wrap, callable from compiled laws
 
 
 @dataclass(frozen=True, slots=True)
-class AttitudeGains:
+class AttitudeGains(Packed):
     """Gains of Table 2 per axis (roll, pitch, yaw) and the inertias f2 and g = J^-1 need."""
 
     axes: tuple[Axis, Axis, Axis]

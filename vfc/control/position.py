@@ -7,12 +7,12 @@ from dataclasses import dataclass
 
 from vfc.config import Config
 from vfc.control.nftsm import Axis, nftsm
-from vfc.core.layout import AX_R, AXIS_SIZE, P_ACC_MAX, P_AXES, P_AZ_MIN, P_CD_OVER_M, P_GRAVITY, P_MASS, P_TAN_TILT
+from vfc.core.layout import Packed, AX_R, AXIS_SIZE, P_ACC_MAX, P_AXES, P_AZ_MIN, P_CD_OVER_M, P_GRAVITY, P_MASS, P_TAN_TILT
 from vfc.jit import jit
 
 
 @dataclass(frozen=True, slots=True)
-class PositionGains:
+class PositionGains(Packed):
     """Gains of Table 2 per axis (x, y, z), the inversion limits, and the model terms f1 needs."""
 
     axes: tuple[Axis, Axis, Axis]

@@ -12,12 +12,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from vfc.config import Config
-from vfc.core.layout import R_ANTIWINDUP, R_BLAYER, R_C_GAIN, R_CV, R_EPS, R_JR, R_K, R_KAPPA, R_KM, R_TAU_B, R_TAU_H
+from vfc.core.layout import Packed, R_ANTIWINDUP, R_BLAYER, R_C_GAIN, R_CV, R_EPS, R_JR, R_K, R_KAPPA, R_KM, R_TAU_B, R_TAU_H
 from vfc.jit import jit
 
 
 @dataclass(frozen=True, slots=True)
-class RotorGains:
+class RotorGains(Packed):
     kappa: float  # 1/s
     eps: float  # rad/s^2
     k: float  # 1/s

@@ -27,6 +27,15 @@ def flat(obj: Any) -> list[float]:
     return [float(obj)]
 
 
+class Packed:
+    """Mixin of the gains dataclasses: `packed()` is the block a compiled law reads at offset 0."""
+
+    __slots__ = ()
+
+    def packed(self) -> np.ndarray:
+        return np.array(flat(self))
+
+
 def offsets(obj: Any) -> dict[str, int]:
     """Field name -> index of its first value in flat(obj) (for the layout tests)."""
     out, i = {}, 0
