@@ -55,6 +55,7 @@ P_MASS, P_GRAVITY, P_CD_OVER_M, P_TILT_MAX, P_TAN_TILT, P_AZ_MIN, P_ACC_MAX, P_A
 P_SIZE = 38
 # attitude.AttitudeGains: three axes (roll, pitch, yaw), J, j_r, the kinematics
 A_AXES = 0
+A_INERTIA = 30  # J_x, J_y, J_z
 A_JX, A_JY, A_JZ, A_JR, A_EXACT = range(30, 35)
 A_SIZE = 35
 # rotor.RotorGains
