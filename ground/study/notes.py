@@ -138,7 +138,8 @@ def analytic_notes() -> dict[str, Any]:
         (0.0, 0.0, 0.0),
         (0.0, 0.0, 0.0),
         (0.0, 0.0, 0.0),
-        g,
+        g.packed(),
+        0,
     )
     norm = math.sqrt(sum(v * v for v in u1))
     out["u1_t0"] = {
@@ -241,7 +242,7 @@ def rotor_step_notes() -> dict[str, Any]:
                 t63 = k * dt
                 break
         # closed loop: speed setpoint +5 rad/s, rotor law with this preset's gains, no filter
-        g = Gains.from_config(cfg).rot
+        g = Gains.from_config(cfg).rot.packed()
         plant = Plant(dataclasses.replace(p, ground=False), init)
         wd = wh + 5.0
         integ, z = 0.0, 0.0
@@ -249,7 +250,7 @@ def rotor_step_notes() -> dict[str, Any]:
         last_out = 0.0
         for k in range(1, 10001):
             w = plant.x[W1]
-            tau, integ, z = rotor_law(w, wd, 0.0, integ, z, g, dt)
+            tau, integ, z = rotor_law(w, wd, 0.0, integ, z, g, 0, dt)
             plant.step((tau,) * 4, dt)
             w = plant.x[W1]
             if c63 is None and w >= wh + 0.632 * 5.0:

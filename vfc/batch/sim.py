@@ -22,7 +22,7 @@ from vfc.core.layout import ROW_EULER, ROW_POS, ROW_TAU, ROW_TAU_CMD, S_BAD, S_L
 from vfc.scenario import ShapedStep
 from vfc.sim import COLUMNS, fly_shaped, load_vehicle
 
-BLOCK = 64  # ticks a loop call flies before its rows go to the metrics (a multiple of NAV_DIVIDER)
+BLOCK = 8  # ticks a loop call flies before its rows go to the metrics (a multiple of NAV_DIVIDER)
 _Y_ROWS = np.array([ROW_POS, ROW_POS + 1, ROW_POS + 2, ROW_EULER + 2])  # x, y, z, yaw
 
 

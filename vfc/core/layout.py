@@ -17,14 +17,11 @@ import numpy as np
 
 def flat(obj: Any) -> list[float]:
     """The values of a frozen dataclass (or tuple, or number) in field order, as floats."""
-    if dataclasses.is_dataclass(obj):
-        out: list[float] = []
-        for f in dataclasses.fields(obj):
-            out += flat(getattr(obj, f.name))
-        return out
+    if isinstance(obj, (float, int)):  # (bool is an int)
+        return [float(obj)]
     if isinstance(obj, tuple):
         return [v for item in obj for v in flat(item)]
-    return [float(obj)]
+    return [v for f in dataclasses.fields(obj) for v in flat(getattr(obj, f.name))]
 
 
 class Packed:

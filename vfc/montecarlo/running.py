@@ -25,6 +25,19 @@ def fly_chunk(
     return out
 
 
+def _share_cores(workers: int) -> None:
+    """A local worker process's numba threads: its share of the cores (the batch spreads its vehicles
+    over numba's threads; `workers` processes at once must not oversubscribe the machine)."""
+    from vfc.jit import enabled
+
+    if enabled():
+        import os
+
+        import numba
+
+        numba.set_num_threads(max(1, min(numba.config.NUMBA_NUM_THREADS, (os.cpu_count() or 1) // workers)))
+
+
 def _merge(parts: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
     return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
 
@@ -86,7 +99,7 @@ def run(
     if workers > 1:
         from concurrent.futures import ProcessPoolExecutor
 
-        with ProcessPoolExecutor(workers) as ex:
+        with ProcessPoolExecutor(workers, initializer=_share_cores, initargs=(workers,)) as ex:
             futs = [ex.submit(fly_chunk, c, duration, None, m) for c, m in zip(chunks, mchunks)]
             parts = []
             for c, f in zip(chunks, futs):
