@@ -42,17 +42,43 @@ COLUMNS = (
 )
 
 
+class Rows(Sequence):
+    """The rows of a telemetry table as tuples of floats, made when asked (the table stays the array)."""
+
+    __slots__ = ("table",)
+
+    def __init__(self, table: np.ndarray) -> None:
+        self.table = table
+
+    def __len__(self) -> int:
+        return len(self.table)
+
+    def __getitem__(self, k):  # type: ignore[override]
+        if isinstance(k, slice):
+            return [tuple(r) for r in self.table[k].tolist()]
+        return tuple(self.table[k].tolist())
+
+    def __iter__(self):
+        return map(tuple, self.table.tolist())
+
+    def __array__(self, dtype=None, copy=None):
+        return np.array(self.table, dtype=dtype)
+
+    def __eq__(self, other: object) -> bool:
+        return list(self) == list(other) if isinstance(other, Sequence) else NotImplemented
+
+
 @dataclass(frozen=True, slots=True)
 class SimResult:
     """One row per base tick (ENU world, SI): the state at t and the torques commanded/applied from t."""
 
     columns: tuple[str, ...]
-    rows: list[tuple[float, ...]]  # the table's rows as tuples of floats
+    rows: Sequence[tuple[float, ...]]  # the rows as tuples of floats (Rows: views of `table`)
     nonfinite_ticks: int  # ticks whose command was not finite and was replaced by the last good one
     lost_at_s: float | None  # when the plant diverged (state frozen from then on), None if never
     # Per row, the attitude the controller asked for (roll_d, pitch_d, yaw_d), rad, for the plots; None
     # for a controller that does not say (not in telemetry.csv: the batch simulator has no such rows).
-    euler_d: list[tuple[float, float, float]] | None = None
+    euler_d: Sequence[tuple[float, float, float]] | None = None
     table: np.ndarray | None = None  # the same rows as one (rows, len(columns)) float array
 
     def column(self, name: str) -> list[float]:
@@ -90,10 +116,10 @@ def simulate(cfg: Config, duration: float | None = None, model: Config | None = 
     cols = table[:, : len(COLUMNS)]
     return SimResult(
         COLUMNS,
-        list(map(tuple, cols.tolist())),
+        Rows(cols),
         int(st[S_BAD]),
         None if lost != lost else lost,
-        list(map(tuple, table[:, ROW_EULER_D : ROW_EULER_D + 3].tolist())),
+        Rows(table[:, ROW_EULER_D : ROW_EULER_D + 3]),
         cols,
     )
 

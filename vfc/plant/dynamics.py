@@ -258,7 +258,7 @@ class Plant:
         warm()
         self.params = params
         self.xa = np.array(state.to_vector(), dtype=float)  # the state the compiled step advances
-        self.x: tuple[float, ...] = tuple(self.xa.tolist())  # and as Python floats (vfc.plant.state)
+        self._x: tuple[float, ...] = tuple(self.xa.tolist())
         self._ta = np.zeros(4)
         self._tau = np.zeros(4)
         self.tau_applied: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
@@ -268,6 +268,16 @@ class Plant:
         self.disturbance = NO_DISTURBANCE
         self.nonfinite_commands = 0  # commands with a NaN, replaced by the last applied torques
         self.k = plant_constants(params)
+
+    @property
+    def x(self) -> tuple[float, ...]:
+        """The state as Python floats, indexed by vfc.plant.state (a copy of xa after each step)."""
+        return self._x
+
+    @x.setter
+    def x(self, x) -> None:
+        self.xa[:] = x
+        self._x = tuple(self.xa.tolist())
 
     def set_disturbance(self, d: Disturbance) -> None:
         """Hold a disturbance constant from the next step on (zero-order hold); non-finite is refused."""
@@ -281,8 +291,7 @@ class Plant:
         return State.from_vector(self.x)
 
     def set_state(self, state: State) -> None:
-        self.xa[:] = state.to_vector()
-        self.x = tuple(self.xa.tolist())
+        self.x = state.to_vector()
         self.lost_at = None
 
     def step(self, tau_cmd: tuple[float, ...] | list[float], dt: float) -> None:
@@ -300,4 +309,4 @@ class Plant:
             return
         self.t += dt
         self.on_ground = bool(r & STEP_ON_GROUND)
-        self.x = tuple(self.xa.tolist())
+        self._x = tuple(self.xa.tolist())
