@@ -53,8 +53,23 @@ def _montecarlo_s(path: str, n: int, duration: float, repeat: int, threads: int 
         env["NUMBA_NUM_THREADS"] = str(threads)
     best = float("inf")
     with tempfile.TemporaryDirectory() as tmp:
-        cmd = [sys.executable, "-m", "vfc.cli", "montecarlo", "--config", path, "--n", str(n), "--duration",
-               str(duration), "--out", tmp, "--no-plots", "--vary", "VEH_MASS=rel:uniform:-0.2,0.2"]  # fmt: skip
+        cmd = [
+            sys.executable,
+            "-m",
+            "vfc.cli",
+            "montecarlo",
+            "--config",
+            path,
+            "--n",
+            str(n),
+            "--duration",
+            str(duration),
+            "--out",
+            tmp,
+            "--no-plots",
+            "--vary",
+            "VEH_MASS=rel:uniform:-0.2,0.2",
+        ]
         for _ in range(repeat):
             t0 = time.perf_counter()
             subprocess.run(cmd, check=True, capture_output=True, env=env)
@@ -74,13 +89,23 @@ def main() -> None:
     ap.add_argument("--mc-duration", type=float, default=10.0, help="s flown by each vfc montecarlo command")
     args = ap.parse_args()
     cores = numba.config.NUMBA_NUM_THREADS
-    print(f"interpreter {sys.executable} (Python {platform.python_version()}); numba {numba.__version__}, "
-          f"{cores} threads; {os.cpu_count()} cpus, load average {os.getloadavg()[0]:.2f} (shared machine)")  # fmt: skip
+    print(
+        f"interpreter {sys.executable} (Python {platform.python_version()}); numba {numba.__version__}, "
+        f"{cores} threads; {os.cpu_count()} cpus, load average {os.getloadavg()[0]:.2f} (shared machine)"
+    )
     state = [0.0, 0.0, 1.0, 0.1, 0.0, 0.0, 0.05, -0.03, 0.2, 0.1, 0.2, 0.0]
-    ref_us = best_s(lambda: [reference_rk4_step(state, (9.9, 0.5, -0.3, 0.1), 0.001) for _ in range(20000)],
-                    args.repeat) / 20000 * 1e6  # fmt: skip
-    print(f"pure-Python reference: {ref_us:.2f} us per RK4 step of a bare rigid body "
-          f"({1e6 / ref_us:,.0f} steps/s on one core)")  # fmt: skip
+    ref_us = (
+        best_s(
+            lambda: [reference_rk4_step(state, (9.9, 0.5, -0.3, 0.1), 0.001) for _ in range(20000)],
+            args.repeat,
+        )
+        / 20000
+        * 1e6
+    )
+    print(
+        f"pure-Python reference: {ref_us:.2f} us per RK4 step of a bare rigid body "
+        f"({1e6 / ref_us:,.0f} steps/s on one core)"
+    )
     simulate_batch(_configs(args.config, 2), 0.01)  # compiled core loaded
     for threads in sorted({cores, 1}, reverse=True):
         numba.set_num_threads(threads)
@@ -91,8 +116,10 @@ def main() -> None:
             run = min(_timed(cfgs, args.steps, dt) for _ in range(args.repeat))
             per = max(run - setup, 1e-9)
             rate = n * (args.steps + 1) / per
-            print(f"  in-process, {threads} thread(s), N = {n:6d}: {args.steps + 1} ticks in {per:7.3f} s "
-                  f"(setup {setup:.3f} s excluded): {rate:12,.0f} vehicle-steps/s")  # fmt: skip
+            print(
+                f"  in-process, {threads} thread(s), N = {n:6d}: {args.steps + 1} ticks in {per:7.3f} s "
+                f"(setup {setup:.3f} s excluded): {rate:12,.0f} vehicle-steps/s"
+            )
     dt = config.load(args.config).sim.dt
     ticks = round(args.mc_duration / dt) + 1
     for n in (int(s) for s in args.mc_n.split(",")):
@@ -101,8 +128,10 @@ def main() -> None:
             wall = _montecarlo_s(args.config, n, args.mc_duration, repeat, threads)
             rate = n * ticks / wall
             label = f"{cores} threads" if threads is None else "1 thread"
-            print(f"  vfc montecarlo --n {n} --duration {args.mc_duration:g}, {label}: {wall:7.2f} s wall, "
-                  f"{rate:12,.0f} vehicle-steps/s")  # fmt: skip
+            print(
+                f"  vfc montecarlo --n {n} --duration {args.mc_duration:g}, {label}: {wall:7.2f} s wall, "
+                f"{rate:12,.0f} vehicle-steps/s"
+            )
             if n == 1000 and threads is None:
                 verdict = "met" if rate >= TARGET else "NOT met"
                 print(f"  target >= {TARGET:,} vehicle-steps/s (whole command, both cores): {verdict}")

@@ -23,8 +23,10 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-WARM = "import time; t = time.perf_counter(); import vfc.core.entry as e; e.warm(batch=True); " \
-       "print(time.perf_counter() - t)"  # fmt: skip
+WARM = (
+    "import time; t = time.perf_counter(); import vfc.core.entry as e; e.warm(batch=True); "
+    "print(time.perf_counter() - t)"
+)
 TARGET_S = 1.5  # first HEARTBEAT with a warm cache
 
 
@@ -39,8 +41,18 @@ def first_heartbeat_s(port: int, timeout_s: float = 30.0) -> float:
     from pymavlink import mavutil
 
     conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=255)
-    cmd = [sys.executable, "-m", "vfc.cli", "run", "--config", "consistent", "--gcs",
-           f"udpout:127.0.0.1:{port}", "--api", "none"]  # fmt: skip
+    cmd = [
+        sys.executable,
+        "-m",
+        "vfc.cli",
+        "run",
+        "--config",
+        "consistent",
+        "--gcs",
+        f"udpout:127.0.0.1:{port}",
+        "--api",
+        "none",
+    ]
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
@@ -60,20 +72,28 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--port", type=int, default=14650)
     args = ap.parse_args()
-    print(f"interpreter {sys.executable} (Python {platform.python_version()}); {os.cpu_count()} cpus, "
-          f"load average {os.getloadavg()[0]:.2f} (shared machine)")  # fmt: skip
+    print(
+        f"interpreter {sys.executable} (Python {platform.python_version()}); {os.cpu_count()} cpus, "
+        f"load average {os.getloadavg()[0]:.2f} (shared machine)"
+    )
     with tempfile.TemporaryDirectory() as cache:
         env = {**os.environ, "NUMBA_CACHE_DIR": cache}
         env.pop("VFC_JIT", None)
         cold, cold_wall = _warm_call(env)
         warm = [_warm_call(env) for _ in range(args.repeat)]
-    print(f"cold compile (empty cache)  : {cold:.2f} s in warm(), {cold_wall:.2f} s for the whole interpreter")
-    print(f"warm load (cache present)   : {min(w for w, _ in warm):.3f} s in warm(), "
-          f"{min(t for _, t in warm):.2f} s for the whole interpreter")  # fmt: skip
+    print(
+        f"cold compile (empty cache)  : {cold:.2f} s in warm(), {cold_wall:.2f} s for the whole interpreter"
+    )
+    print(
+        f"warm load (cache present)   : {min(w for w, _ in warm):.3f} s in warm(), "
+        f"{min(t for _, t in warm):.2f} s for the whole interpreter"
+    )
     subprocess.run([sys.executable, "-c", WARM], check=True, capture_output=True)  # default cache warm
     hb = min(first_heartbeat_s(args.port) for _ in range(args.repeat))
-    print(f"first HEARTBEAT of vfc run  : {hb:.2f} s (warm cache); target < {TARGET_S} s: "
-          f"{'met' if hb < TARGET_S else 'NOT met'}")  # fmt: skip
+    print(
+        f"first HEARTBEAT of vfc run  : {hb:.2f} s (warm cache); target < {TARGET_S} s: "
+        f"{'met' if hb < TARGET_S else 'NOT met'}"
+    )
 
 
 if __name__ == "__main__":

@@ -46,12 +46,29 @@ def reference_rk4_step(s: list[float], u: tuple[float, float, float, float], dt:
 
     def f(v: list[float]) -> list[float]:
         ph, th, ps, p, q, r = v[6], v[7], v[8], v[9], v[10], v[11]
-        sph, cph, sth, cth, sps, cps = math.sin(ph), math.cos(ph), math.sin(th), math.cos(th), math.sin(ps), math.cos(ps)
+        sph, cph, sth, cth, sps, cps = (
+            math.sin(ph),
+            math.cos(ph),
+            math.sin(th),
+            math.cos(th),
+            math.sin(ps),
+            math.cos(ps),
+        )
         a = q * sph + r * cph
-        return [v[3], v[4], v[5],
-                u[0] * (cph * sth * cps + sph * sps), u[0] * (cph * sth * sps - sph * cps), u[0] * cph * cth - g,
-                p + a * sth / cth, q * cph - r * sph, a / cth,
-                (jy - jz) / jx * q * r + u[1], (jz - jx) / jy * p * r + u[2], (jx - jy) / jz * p * q + u[3]]  # fmt: skip
+        return [
+            v[3],
+            v[4],
+            v[5],
+            u[0] * (cph * sth * cps + sph * sps),
+            u[0] * (cph * sth * sps - sph * cps),
+            u[0] * cph * cth - g,
+            p + a * sth / cth,
+            q * cph - r * sph,
+            a / cth,
+            (jy - jz) / jx * q * r + u[1],
+            (jz - jx) / jy * p * r + u[2],
+            (jx - jy) / jz * p * q + u[3],
+        ]
 
     k1 = f(s)
     k2 = f([a + 0.5 * dt * b for a, b in zip(s, k1)])
@@ -64,8 +81,19 @@ def _vfc_sim_s(cfg_path: str, duration: float, repeat: int) -> float:
     """Wall seconds of the whole `vfc sim --no-plots` command (a new process), best of repeat."""
     best = math.inf
     with tempfile.TemporaryDirectory() as tmp:
-        cmd = [sys.executable, "-m", "vfc.cli", "sim", "--config", cfg_path, "--out", tmp, "--no-plots",
-               "--duration", str(duration)]  # fmt: skip
+        cmd = [
+            sys.executable,
+            "-m",
+            "vfc.cli",
+            "sim",
+            "--config",
+            cfg_path,
+            "--out",
+            tmp,
+            "--no-plots",
+            "--duration",
+            str(duration),
+        ]
         for _ in range(repeat):
             t0 = time.perf_counter()
             subprocess.run(cmd, check=True, capture_output=True, env=os.environ.copy())
@@ -100,7 +128,9 @@ def main() -> None:
     state = [0.0, 0.0, 1.0, 0.1, 0.0, 0.0, 0.05, -0.03, 0.2, 0.1, 0.2, 0.0]
     u = (9.9, 0.5, -0.3, 0.1)
     n_ref = 20000
-    ref_us = best_s(lambda: [reference_rk4_step(state, u, dt) for _ in range(n_ref)], args.repeat) / n_ref * 1e6
+    ref_us = (
+        best_s(lambda: [reference_rk4_step(state, u, dt) for _ in range(n_ref)], args.repeat) / n_ref * 1e6
+    )
 
     scn = Scenario.from_config(cfg)
     plant = Plant(PlantParams.from_config(cfg), scn.initial)
@@ -124,21 +154,33 @@ def main() -> None:
     marginal = (t_long - t_short) / (long_ - short)
 
     tick_us = loop_s / (steps + 1) * 1e6
-    print(f"interpreter {sys.executable} (Python {platform.python_version()}, {platform.python_implementation()})")
-    print(f"machine {platform.machine()} {platform.processor() or ''}, {os.cpu_count()} cpus; "
-          f"load average {os.getloadavg()[0]:.2f} (shared machine: compare ratios)")  # fmt: skip
+    print(
+        f"interpreter {sys.executable} (Python {platform.python_version()})"
+    )
+    print(
+        f"machine {platform.machine()} {platform.processor() or ''}, {os.cpu_count()} cpus; "
+        f"load average {os.getloadavg()[0]:.2f} (shared machine: compare ratios)"
+    )
     print(f"config {args.config}, dt {dt * 1e3:g} ms, {args.duration:g} s simulated, best of {args.repeat}")
-    print(f"compiled flight loop : {loop_s * 1e3:.1f} ms, real-time factor {args.duration / loop_s:.0f}, "
-          f"{tick_us:.2f} us per tick")  # fmt: skip
+    print(
+        f"compiled flight loop : {loop_s * 1e3:.1f} ms, real-time factor {args.duration / loop_s:.0f}, "
+        f"{tick_us:.2f} us per tick"
+    )
     print(f"simulate() in-process: {sim_s * 1e3:.1f} ms, real-time factor {args.duration / sim_s:.0f}")
-    print(f"pure-Python reference: {ref_us:.1f} us per RK4 step of a bare rigid body "
-          f"({ref_us / tick_us:.1f}x the compiled tick)")  # fmt: skip
+    print(
+        f"pure-Python reference: {ref_us:.1f} us per RK4 step of a bare rigid body "
+        f"({ref_us / tick_us:.1f}x the compiled tick)"
+    )
     print(f"live drivers         : Plant.step {plant_us:.2f} us, Cascade.update {ctrl_us:.2f} us per call")
-    print(f"vfc sim --no-plots   : {t_short:.2f} s for {short:g} s, {t_long:.2f} s for {long_:g} s: marginal "
-          f"{marginal * 1e3:.1f} ms per simulated s, real-time factor {1 / marginal:.0f}")  # fmt: skip
-    print(f"targets: loop >= 500x real time: {'met' if args.duration / loop_s >= 500 else 'NOT met'}; "
-          f"tick >= 10x cheaper than the reference: {'met' if ref_us / tick_us >= 10 else 'NOT met'}; "
-          f"vfc sim marginal >= 100x: {'met' if 1 / marginal >= 100 else 'NOT met'}")  # fmt: skip
+    print(
+        f"vfc sim --no-plots   : {t_short:.2f} s for {short:g} s, {t_long:.2f} s for {long_:g} s: marginal "
+        f"{marginal * 1e3:.1f} ms per simulated s, real-time factor {1 / marginal:.0f}"
+    )
+    print(
+        f"targets: loop >= 500x real time: {'met' if args.duration / loop_s >= 500 else 'NOT met'}; "
+        f"tick >= 10x cheaper than the reference: {'met' if ref_us / tick_us >= 10 else 'NOT met'}; "
+        f"vfc sim marginal >= 100x: {'met' if 1 / marginal >= 100 else 'NOT met'}"
+    )
 
 
 if __name__ == "__main__":

@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 
 from vfc import config
-from vfc.control.cascade import Cascade
 from vfc.metrics import flight_metrics
 from vfc.plant.dynamics import Plant, PlantParams
 from vfc.scenario import Scenario

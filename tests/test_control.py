@@ -159,7 +159,9 @@ def test_zero_error_commands_hover_thrust_and_zero_tilt(consistent_cfg, yaw):
     g = PositionGains.from_config(consistent_cfg)
     v = consistent_cfg.vehicle
     here = (0.5, 0.8, 1.0)
-    u1, s1 = position_law(here, (0.0, 0.0, 0.0), here, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), g.packed(), 0)
+    u1, s1 = position_law(
+        here, (0.0, 0.0, 0.0), here, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), g.packed(), 0
+    )
     assert s1 == (0.0, 0.0, 0.0)
     assert u1 == pytest.approx((0.0, 0.0, v.gravity), abs=1e-12)
     thrust, roll_d, pitch_d, limited = invert_thrust(u1, yaw, g.packed(), 0)
@@ -337,7 +339,9 @@ def test_yaw_error_takes_the_short_way_round(consistent_cfg):
     # At yaw +3.1 asked for -3.1: the short way is +0.083 rad (through pi), so the torque is positive.
     tau_a, _ = attitude_law((0.0, 0.0, 3.1), zero, w, (0.0, 0.0, -3.1), zero, zero, zero, g.packed(), 0)
     assert tau_a[2] > 0.0
-    near, _ = attitude_law((0.0, 0.0, 0.0), zero, w, (0.0, 0.0, 2 * math.pi - 6.2), zero, zero, zero, g.packed(), 0)
+    near, _ = attitude_law(
+        (0.0, 0.0, 0.0), zero, w, (0.0, 0.0, 2 * math.pi - 6.2), zero, zero, zero, g.packed(), 0
+    )
     assert tau_a[2] == pytest.approx(near[2], rel=1e-6)
 
 

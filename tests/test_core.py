@@ -58,8 +58,23 @@ def test_each_block_layout_names_its_dataclass_fields_at_their_packed_index(make
 def test_pid_layout_names_its_own_gains_and_the_gains_vector_carries_every_block():
     g = PIDGains.from_config(_cfg(CTL_CONTROLLER="pid"))
     at = offsets(g)
-    for field in ("pos_p", "vel_max_xy", "vel_max_z", "vel_p", "vel_i", "vel_d", "vel_i_max", "att_p",
-                  "rate_max", "rate_p", "rate_i", "rate_d", "rate_i_max", "inertia", "gravity"):  # fmt: skip
+    for field in (
+        "pos_p",
+        "vel_max_xy",
+        "vel_max_z",
+        "vel_p",
+        "vel_i",
+        "vel_d",
+        "vel_i_max",
+        "att_p",
+        "rate_max",
+        "rate_p",
+        "rate_i",
+        "rate_d",
+        "rate_i_max",
+        "inertia",
+        "gravity",
+    ):
         assert getattr(L, "PID_" + field.upper()) == at[field], field
     v = g.packed()
     assert v.shape == (L.G_SIZE,) and v[L.G_KIND] == L.KIND_PID
@@ -90,14 +105,21 @@ def _fly_all() -> list[list[list[float]]]:
 def test_interpreted_mode_flies_the_same_source_to_the_same_telemetry(tmp_path):
     """VFC_JIT=0 in a child interpreter: the decorated laws stay Python (no numba imported) and the
     telemetry equals the compiled flight's."""
+    here, out = str(Path(__file__).parent), str(tmp_path / "py.json")
     code = (
-        "import json, sys; sys.path.insert(0, %r); import test_core, vfc.jit as j; "
+        f"import json, sys; sys.path.insert(0, {here!r}); import test_core, vfc.jit as j; "
         "assert not j._ON and 'numba' not in sys.modules; "
-        "json.dump(test_core._fly_all(), open(%r, 'w')); print('numba' in sys.modules)"
-    ) % (str(Path(__file__).parent), str(tmp_path / "py.json"))
+        f"json.dump(test_core._fly_all(), open({out!r}, 'w')); print('numba' in sys.modules)"
+    )
     env = {**os.environ, "VFC_JIT": "0"}
-    r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
-                       timeout=CHILD_TIMEOUT_S, check=False)  # fmt: skip
+    r = subprocess.run(
+        [sys.executable, "-c", code],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=CHILD_TIMEOUT_S,
+        check=False,
+    )
     assert r.returncode == 0, r.stderr[-3000:]
     assert r.stdout.strip() == "False"  # interpreted all the way: numba never imported
     interpreted = json.loads((tmp_path / "py.json").read_text())
@@ -111,12 +133,24 @@ def test_interpreted_mode_flies_the_same_source_to_the_same_telemetry(tmp_path):
 def test_the_first_compile_is_said_once_and_the_next_run_loads_the_cache(tmp_path):
     """An empty numba cache (NUMBA_CACHE_DIR): the first run prints one line saying it compiled the
     flight core and how long it took; the second run, same cache, prints nothing and flies the same."""
-    code = "from vfc import config; from vfc.sim import simulate; " \
-           "r = simulate(config.load(%r), 0.05); print(r.rows[-1])" % str(ROOT / "configs" / "consistent.toml")  # fmt: skip
+    cfg = str(ROOT / "configs" / "consistent.toml")
+    code = (
+        "from vfc import config; from vfc.sim import simulate; "
+        f"r = simulate(config.load({cfg!r}), 0.05); print(r.rows[-1])"
+    )
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
     env.pop("VFC_JIT", None)
-    runs = [subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
-                           timeout=CHILD_TIMEOUT_S, check=False) for _ in range(2)]  # fmt: skip
+    runs = [
+        subprocess.run(
+            [sys.executable, "-c", code],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=CHILD_TIMEOUT_S,
+            check=False,
+        )
+        for _ in range(2)
+    ]
     for r in runs:
         assert r.returncode == 0, r.stderr[-3000:]
     said = [ln for ln in runs[0].stderr.splitlines() if "compiled the flight core once" in ln]

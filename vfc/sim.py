@@ -156,8 +156,17 @@ def set_setpoint(v: np.ndarray, pos, vel, acc, yaw: float) -> None:
     v[SP_YAW] = yaw
 
 
-def fly_shaped(a: dict[str, np.ndarray], shapers: Sequence[ShapedStep | None], steps: int, dt: float,
-               loop, block: int | None = None, r0: int = 0, k_end: int | None = None, k_start: int = 0) -> None:
+def fly_shaped(
+    a: dict[str, np.ndarray],
+    shapers: Sequence[ShapedStep | None],
+    steps: int,
+    dt: float,
+    loop,
+    block: int | None = None,
+    r0: int = 0,
+    k_end: int | None = None,
+    k_start: int = 0,
+) -> None:
     """Ticks [k_start, k_end) (default all steps + 1) of the vehicles of a by `loop` (fly or
     fly_parallel); while a shaped vehicle's navigator still moves (not settled), in stretches of
     NAV_DIVIDER ticks with its setpoint set here at each navigator tick from the state reached; else

@@ -6,7 +6,7 @@ import math
 from dataclasses import dataclass
 
 from vfc.config import Config
-from vfc.core.layout import Packed, AL_INV_2LB, AL_INV_4B, AL_INV_4KM, AL_WSQ_MAX
+from vfc.core.layout import AL_INV_2LB, AL_INV_4B, AL_INV_4KM, AL_WSQ_MAX, Packed
 from vfc.jit import jit
 
 
@@ -97,7 +97,9 @@ def allocate(thrust: float, t1: float, t2: float, t3: float, g, o: int) -> tuple
 
 
 @jit
-def allocate_clip(thrust: float, t1: float, t2: float, t3: float, g, o: int) -> tuple[float, float, float, float]:
+def allocate_clip(
+    thrust: float, t1: float, t2: float, t3: float, g, o: int
+) -> tuple[float, float, float, float]:
     """The naive alternative (PAPER-NOTES 8): the exact inverse mixer, each w_i^2 clipped to [0, w_max^2]."""
     top = g[o + AL_WSQ_MAX]
     c = thrust * g[o + AL_INV_4B]

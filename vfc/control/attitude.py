@@ -8,7 +8,7 @@ from dataclasses import dataclass
 from vfc.choices import Kinematics
 from vfc.config import Config
 from vfc.control.nftsm import Axis, nftsm
-from vfc.core.layout import Packed, A_AXES, A_EXACT, A_JR, A_JX, A_JY, A_JZ, AXIS_SIZE
+from vfc.core.layout import A_AXES, A_EXACT, A_JR, A_JX, A_JY, A_JZ, AXIS_SIZE, Packed
 from vfc.jit import jit
 from vfc.numeric import wrap_pi
 

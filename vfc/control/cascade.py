@@ -17,12 +17,42 @@ from vfc.control.filters import first_order, second_order
 from vfc.control.position import PositionGains, adapt, invert_thrust, position_law
 from vfc.control.rotor import RotorGains, rotor_law
 from vfc.core.layout import (
-    A_AXES, C_ATT_A, C_ATT_V, C_ATT_X, C_D1, C_D2, C_EULER_D, C_INTEG, C_TAU, C_THRUST, C_TORQUE_D, C_WD,
-    C_WF, C_Z, G_ALLOC, G_ATT, G_ATT_WN, G_ATT_ZETA, G_CLIP, G_DT, G_FF, G_POS, G_ROT, G_ROTOR_K,
-    G_ROTOR_TAU, KIND_NFTSM, P_ANTIWINDUP, P_AXES, SP_ACC, SP_POS, SP_VEL, SP_YAW, gains_vector,
+    A_AXES,
+    C_ATT_A,
+    C_ATT_V,
+    C_ATT_X,
+    C_D1,
+    C_D2,
+    C_EULER_D,
+    C_INTEG,
+    C_TAU,
+    C_THRUST,
+    C_TORQUE_D,
+    C_WD,
+    C_WF,
+    C_Z,
+    G_ALLOC,
+    G_ATT,
+    G_ATT_WN,
+    G_ATT_ZETA,
+    G_CLIP,
+    G_DT,
+    G_FF,
+    G_POS,
+    G_ROT,
+    G_ROTOR_K,
+    G_ROTOR_TAU,
+    KIND_NFTSM,
+    P_ANTIWINDUP,
+    P_AXES,
+    SP_ACC,
+    SP_POS,
+    SP_VEL,
+    SP_YAW,
+    gains_vector,
 )  # fmt: skip
 from vfc.jit import jit
-from vfc.plant.state import P, Q, R, ROLL, W1, W2, W3, W4, X, Y, YAW, Z, PITCH, VX, VY, VZ
+from vfc.plant.state import PITCH, ROLL, VX, VY, VZ, W1, W2, W3, W4, YAW, P, Q, R, X, Y, Z
 
 
 @dataclass(frozen=True, slots=True)
@@ -47,7 +77,15 @@ class Gains:
 
     def packed(self):
         """The gains vector nftsm_tick reads (vfc.core.layout)."""
-        header = (self.dt, self.rotor_tau, self.rotor_k, self.feedforward, self.clip, self.att_wn, self.att_zeta)
+        header = (
+            self.dt,
+            self.rotor_tau,
+            self.rotor_k,
+            self.feedforward,
+            self.clip,
+            self.att_wn,
+            self.att_zeta,
+        )
         return gains_vector(KIND_NFTSM, header, self.pos, self.att, self.rot, self.alloc)
 
     @classmethod

@@ -14,7 +14,7 @@ import math
 from dataclasses import dataclass
 
 from vfc.choices import LambdaForm
-from vfc.core.layout import Packed, AX_ALPHA, AX_BETA, AX_ES, AX_GAMMA, AX_K1, AX_K2, AX_MU, AX_P, AX_XI
+from vfc.core.layout import AX_ALPHA, AX_BETA, AX_ES, AX_GAMMA, AX_K1, AX_K2, AX_MU, AX_P, AX_XI, Packed
 from vfc.jit import jit
 
 

@@ -7,7 +7,18 @@ from dataclasses import dataclass
 
 from vfc.config import Config
 from vfc.control.nftsm import Axis, nftsm
-from vfc.core.layout import Packed, AX_R, AXIS_SIZE, P_ACC_MAX, P_AXES, P_AZ_MIN, P_CD_OVER_M, P_GRAVITY, P_MASS, P_TAN_TILT
+from vfc.core.layout import (
+    AX_R,
+    AXIS_SIZE,
+    P_ACC_MAX,
+    P_AXES,
+    P_AZ_MIN,
+    P_CD_OVER_M,
+    P_GRAVITY,
+    P_MASS,
+    P_TAN_TILT,
+    Packed,
+)
 from vfc.jit import jit
 
 

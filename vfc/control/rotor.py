@@ -12,7 +12,20 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from vfc.config import Config
-from vfc.core.layout import Packed, R_ANTIWINDUP, R_BLAYER, R_C_GAIN, R_CV, R_EPS, R_JR, R_K, R_KAPPA, R_KM, R_TAU_B, R_TAU_H
+from vfc.core.layout import (
+    R_ANTIWINDUP,
+    R_BLAYER,
+    R_C_GAIN,
+    R_CV,
+    R_EPS,
+    R_JR,
+    R_K,
+    R_KAPPA,
+    R_KM,
+    R_TAU_B,
+    R_TAU_H,
+    Packed,
+)
 from vfc.jit import jit
 
 
@@ -49,8 +62,9 @@ class RotorGains(Packed):
 
 
 @jit
-def rotor_law(w: float, w_d: float, dw_d: float, integ: float, z: float, g, o: int, dt: float
-              ) -> tuple[float, float, float]:
+def rotor_law(
+    w: float, w_d: float, dw_d: float, integ: float, z: float, g, o: int, dt: float
+) -> tuple[float, float, float]:
     """One rotor: returns (commanded torque tau_i N m, new int e, new observer state z); g[o:] is a
     packed RotorGains."""
     e = w - w_d

@@ -17,14 +17,43 @@ import numpy as np
 from vfc.control.cascade import nftsm_tick
 from vfc.control.pid import pid_tick
 from vfc.core.layout import (
-    C_EULER_D, C_SIZE, C_TAU, G_KIND, G_SIZE, GOAL_SIZE, K_SIZE, K_TAU_B, K_TAU_H, KIND_PID, ROW_EULER,
-    ROW_EULER_D, ROW_GOAL, ROW_POS, ROW_SIZE, ROW_T, ROW_TAU, ROW_TAU_CMD, ROW_W, ROW_YAW_D, S_BAD,
-    S_LOST_AT, S_ON_GROUND, S_SIZE, S_T, SP_ACC, SP_POS, SP_SIZE, SP_VEL, SP_YAW, STEP_LOST,
+    C_EULER_D,
+    C_SIZE,
+    C_TAU,
+    G_KIND,
+    G_SIZE,
+    GOAL_SIZE,
+    K_SIZE,
+    K_TAU_B,
+    K_TAU_H,
+    KIND_PID,
+    ROW_EULER,
+    ROW_EULER_D,
+    ROW_GOAL,
+    ROW_POS,
+    ROW_SIZE,
+    ROW_T,
+    ROW_TAU,
+    ROW_TAU_CMD,
+    ROW_W,
+    ROW_YAW_D,
+    S_BAD,
+    S_LOST_AT,
+    S_ON_GROUND,
+    S_SIZE,
+    S_T,
+    SP_ACC,
+    SP_POS,
+    SP_SIZE,
+    SP_VEL,
+    SP_YAW,
+    STEP_LOST,
     STEP_ON_GROUND,
-)  # fmt: skip
-from vfc.jit import jit, prange, warm as _warm
+)
+from vfc.jit import jit, prange
+from vfc.jit import warm as _warm
 from vfc.plant.dynamics import plant_step
-from vfc.plant.state import STATE_SIZE, W1, X, YAW, ROLL
+from vfc.plant.state import ROLL, STATE_SIZE, W1, X
 
 NAV_DIVIDER = 4  # (vfc.control.reference.NAV_DIVIDER: the navigator's setpoint every 4th tick)
 
@@ -51,7 +80,9 @@ def _follow(nav, out, tau_s: float) -> None:
 
 
 @jit
-def fly_vehicle(i, k0, k1, r0, steps, dt, xs, cs, gs, calm, pulse, t_on, t_off, sps, goal, last, tas, st, out):
+def fly_vehicle(
+    i, k0, k1, r0, steps, dt, xs, cs, gs, calm, pulse, t_on, t_off, sps, goal, last, tas, st, out
+):
     """Ticks [k0, k1) of vehicle i (see the module docstring); sps[i, 0] is its navigator setpoint,
     sps[i, 1] the scratch the per-tick follow writes."""
     x, c, g, ta, lg, s = xs[i], cs[i], gs[i], tas[i], last[i], st[i]
@@ -108,15 +139,20 @@ def fly_vehicle(i, k0, k1, r0, steps, dt, xs, cs, gs, calm, pulse, t_on, t_off, 
 def fly(k0, k1, r0, steps, dt, xs, cs, gs, calm, pulse, t_on, t_off, sps, goal, last, tas, st, out) -> None:
     """Every vehicle of the arrays, one after the other (vfc sim: one vehicle)."""
     for i in range(xs.shape[0]):
-        fly_vehicle(i, k0, k1, r0, steps, dt, xs, cs, gs, calm, pulse, t_on, t_off, sps, goal, last, tas, st, out)
+        fly_vehicle(
+            i, k0, k1, r0, steps, dt, xs, cs, gs, calm, pulse, t_on, t_off, sps, goal, last, tas, st, out
+        )
 
 
 @jit(parallel=True)
-def fly_parallel(k0, k1, r0, steps, dt, xs, cs, gs, calm, pulse, t_on, t_off, sps, goal, last, tas, st, out
-                 ) -> None:
+def fly_parallel(
+    k0, k1, r0, steps, dt, xs, cs, gs, calm, pulse, t_on, t_off, sps, goal, last, tas, st, out
+) -> None:
     """Every vehicle of the arrays, spread over numba's threads (prange): the batch."""
     for i in prange(xs.shape[0]):
-        fly_vehicle(i, k0, k1, r0, steps, dt, xs, cs, gs, calm, pulse, t_on, t_off, sps, goal, last, tas, st, out)
+        fly_vehicle(
+            i, k0, k1, r0, steps, dt, xs, cs, gs, calm, pulse, t_on, t_off, sps, goal, last, tas, st, out
+        )
 
 
 def flight_arrays(n: int, rows: int) -> dict[str, np.ndarray]:
@@ -147,8 +183,11 @@ def warm(batch: bool = False) -> float:
     a = flight_arrays(1, 1)
     x, c, g, sp = a["xs"][0], a["cs"][0], a["gs"][0], a["sps"][0, 0]
     loop = (0, 0, 0, 0, 0.001, *(a[k] for k in ARGS))
-    calls = [(control_tick, (x, sp, c, g, 0.001)), (plant_step, (x, a["last"][0], a["tas"][0], a["calm"][0], 0.001)),
-             (fly, loop)]  # fmt: skip
+    calls = [
+        (control_tick, (x, sp, c, g, 0.001)),
+        (plant_step, (x, a["last"][0], a["tas"][0], a["calm"][0], 0.001)),
+        (fly, loop),
+    ]
     if batch:
         calls.append((fly_parallel, loop))
     return _warm(calls)

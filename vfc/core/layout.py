@@ -14,7 +14,6 @@ from typing import Any
 import numpy as np
 
 
-
 def flat(obj: Any) -> list[float]:
     """The values of a frozen dataclass (or tuple, or number) in field order, as floats."""
     if isinstance(obj, (float, int)):  # (bool is an int)
