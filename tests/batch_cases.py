@@ -1,5 +1,5 @@
 """The batch simulator equals sequential `simulate()` vehicle by vehicle, and its metrics flight_metrics
-(collected through test_batch.py)."""
+(collected through test_batch.py, which holds numpy at its baseline CPU dispatch for these)."""
 
 from __future__ import annotations
 
