@@ -1,51 +1,52 @@
-"""How fast can one 1 kHz tick be in this interpreter? The arithmetic floor of the plant and the cascade.
+"""How fast can one 1 kHz tick of the compiled flight core be? Its own floor: the libm calls and the
+arithmetic it executes, alone, as straight-line compiled code.
 
 Run: python benchmarks/bench_floor.py [--config configs/consistent.toml] [--repeat 5]
-What it does, in one process:
-1. counts the bytecode instructions one tick of `Plant.step` and of `Cascade.update` executes (a trace
-   with opcode events over a tick in flight), and among them the float arithmetic (BINARY_OP) and the
-   calls of math functions (sin, cos, sqrt, pow by `**`...);
-2. builds straight-line functions with exactly those numbers of float operations on local variables
-   (no calls, attributes, tuples or branches: the least any Python implementation of the same
-   arithmetic can execute) and times them, with the real `Plant.step` and `Cascade.update`;
-3. prints the real-time factor each bound allows: the floor is what a fully fused, generated tick could
-   reach at best; the target of issue 2 (40) needs 25 us a tick.
+What it does:
+1. in a child interpreter with VFC_JIT=0 (the same source, run as Python), one tick in flight of the
+   plant step (vfc.plant.dynamics.plant_step) and of the controller (vfc.core.entry.control_tick) is
+   traced: the binary operations it executes (BINARY_OP: the float arithmetic, plus the index
+   arithmetic of the packed vectors, so an upper bound of the float operations), among them the powers
+   (x ** p), and the libm calls by name (math.sin, cos, sqrt, asin, atan2, exp: counted by wrapping the
+   `math` module's functions in that child);
+2. builds straight-line functions with exactly those libm calls (and, the second, those operations too)
+   as one dependent chain, compiles them with numba (no fastmath, as the core) and times them in a
+   compiled loop;
+3. times the real compiled tick: the flight loop over a 10 s flight (vfc.core.entry.fly), per tick,
+   which also writes the telemetry row and runs the scenario's bookkeeping;
+and prints the tick against both floors. The machine may be shared: compare the ratios of one run.
 """
 
 from __future__ import annotations
 
 import argparse
 import dis
+import json
+import os
 import platform
+import subprocess
 import sys
+import time
 from pathlib import Path
 
-from _timing import best_us  # benchmarks/_timing.py (this folder is on sys.path)
-
-from vfc import config
-from vfc.control.cascade import Cascade, Gains
-from vfc.plant.dynamics import Plant, PlantParams
-from vfc.scenario import Scenario
-
 ROOT = Path(__file__).resolve().parents[1]
+LIBM = ("sin", "cos", "sqrt", "asin", "atan2", "exp")
 
 
 def count(fn) -> dict[str, int]:
-    """Executed instructions of one call of fn, by kind."""
-    seen = {"instructions": 0, "float_ops": 0, "calls": 0, "pow": 0}
-    code_ops = dis.opmap
+    """Executed binary operations and powers of one call of fn (a sys.settrace opcode trace)."""
+    seen = {"instructions": 0, "binary_ops": 0, "pow": 0}
+    op_binary = dis.opmap["BINARY_OP"]
 
     def trace(frame, event, arg):
         frame.f_trace_opcodes = True
         if event == "opcode":
-            op = frame.f_code.co_code[frame.f_lasti]
+            code = frame.f_code.co_code
             seen["instructions"] += 1
-            if op == code_ops["BINARY_OP"]:
-                seen["float_ops"] += 1
-                if frame.f_code.co_code[frame.f_lasti + 1] == 8:  # NB_POWER
+            if code[frame.f_lasti] == op_binary:
+                seen["binary_ops"] += 1
+                if code[frame.f_lasti + 1] in (8, 21):  # NB_POWER, NB_INPLACE_POWER
                     seen["pow"] += 1
-            elif op == code_ops["CALL"]:
-                seen["calls"] += 1
         return trace
 
     sys.settrace(trace)
@@ -56,69 +57,137 @@ def count(fn) -> dict[str, int]:
     return seen
 
 
-def straight_line(n_ops: int, n_pow: int):
-    """A function doing n_ops float operations on locals, n_pow of them x ** p, in straight-line code.
+def child_counts(cfg_path: str) -> dict:
+    """(VFC_JIT=0) the counts of one tick in flight, plant step and controller."""
+    import math
 
-    Each operation is one instruction of arithmetic on two fast locals, its result stored in a new local
-    (values stay near 1: no overflow, no subnormals).
-    """
-    lines = ["def f(v, a, b, p):"]
+    from vfc import config
+    from vfc.core.entry import ARGS, control_tick, flight_arrays, fly
+    from vfc.plant.dynamics import plant_step
+    from vfc.sim import load_vehicle
+
+    cfg = config.load(cfg_path)
+    dt = cfg.sim.dt
+    a = flight_arrays(1, 1600)
+    load_vehicle(a, 0, cfg)
+    fly(0, 1500, 0, 10**9, dt, *(a[k] for k in ARGS))  # in flight, off the ground
+    x, c, g, sp, ta, k = a["xs"][0], a["cs"][0], a["gs"][0], a["sps"][0, 0], a["tas"][0], a["calm"][0]
+    calls = dict.fromkeys(LIBM, 0)
+    for name in LIBM:
+        real = getattr(math, name)
+
+        def counted(*v, _f=real, _n=name):
+            calls[_n] += 1
+            return _f(*v)
+
+        setattr(math, name, counted)
+    out = {}
+    for what, fn in (
+        ("plant", lambda: plant_step(x.copy(), a["last"][0], ta, k, dt)),
+        ("controller", lambda: control_tick(x, sp, c.copy(), g, dt)),
+    ):
+        for name in LIBM:
+            calls[name] = 0
+        out[what] = {**count(fn), "libm": dict(calls)}
+    return out
+
+
+def straight_line(libm: dict[str, int], n_pow: int, n_ops: int):
+    """Compiled: m times a dependent chain of the given libm calls, powers and n_ops arithmetic
+    operations on locals (values kept near 1); returns the function f(v, a, b, p, m)."""
+    from numba import njit
+
+    lines = ["def f(v, a, b, p, m):", "    for _ in range(m):"]
+    chain = [f"math.{n}" for n, k in libm.items() for _ in range(k)] + ["pow"] * n_pow
     prev = "v"
-    for i in range(n_ops):
-        if i < n_pow:
-            expr = f"{prev} ** p"
+    for i, fn in enumerate(chain):
+        if fn == "pow":
+            expr = f"abs({prev}) ** p"
+        elif fn in ("math.sqrt",):
+            expr = f"math.sqrt(abs({prev}))"
+        elif fn == "math.asin":
+            expr = f"math.asin({prev} * 0.4)"
+        elif fn == "math.atan2":
+            expr = f"math.atan2({prev}, a)"
         else:
-            expr = (f"{prev} + a", f"{prev} * a", f"{prev} - b")[i % 3]
-        lines.append(f"    v{i} = {expr}")
+            expr = f"{fn}({prev} * 0.5)" if fn == "math.exp" else f"{fn}({prev})"
+        lines.append(f"        v{i} = {expr}")
         prev = f"v{i}"
-    lines.append(f"    return {prev}")
-    ns: dict = {}
+    for j in range(max(0, n_ops - n_pow)):
+        i = len(chain) + j
+        lines.append(f"        v{i} = {(f'{prev} + a', f'{prev} * a', f'{prev} - b')[j % 3]}")
+        prev = f"v{i}"
+    lines.append(f"        v = {prev}")
+    lines.append("    return v")
+    ns: dict = {"math": __import__("math")}
     exec("\n".join(lines), ns)  # the benchmark's own generated code, nothing from outside
-    return ns["f"]
+    return njit(error_model="numpy")(ns["f"])
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", default=str(ROOT / "configs" / "consistent.toml"))
     ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
-    cfg = config.load(args.config)
-    dt = cfg.sim.dt
-    scn = Scenario.from_config(cfg)
-    plant = Plant(PlantParams.from_config(cfg), scn.initial)
-    ctrl = Cascade(Gains.from_config(cfg), plant.x)
-    for _ in range(1500):  # in flight, off the ground
-        plant.step(ctrl.update(plant.x, scn.setpoint, dt), dt)
-    x, sp, tau = plant.x, scn.setpoint, ctrl.tau_cmd
-
-    def plant_tick() -> None:
-        plant.x = x
-        plant.step(tau, dt)
-
-    def ctrl_tick() -> None:
-        ctrl.update(x, sp, dt)
-
-    n = 5000
-    print(f"interpreter {sys.executable} (Python {platform.python_version()}); best of {args.repeat}")
-    total_real = total_floor = 0.0
-    for name, fn in (("Plant.step (RK4)", plant_tick), ("Cascade.update", ctrl_tick)):
-        c = count(fn)
-        line = straight_line(c["float_ops"], c["pow"])
-        real = best_us(fn, n, args.repeat)
-        floor = best_us(lambda f=line: f(0.3, 0.9, 0.45, 0.75), n, args.repeat)
-        total_real += real
-        total_floor += floor
-        print(
-            f"{name:18s}: {real:5.1f} us a tick; executes {c['instructions']} instructions, "
-            f"{c['float_ops']} float operations ({c['pow']} powers), {c['calls']} calls; "
-            f"the same float operations in straight-line code: {floor:5.1f} us ({floor / real:.0%})"
-        )
-    print(
-        f"plant + cascade: {total_real:.1f} us a tick as written (real-time factor at most "
-        f"{1e3 / total_real:.0f}); arithmetic floor {total_floor:.1f} us (real-time factor at most "
-        f"{1e3 / total_floor:.0f}, before any math call, state update or the sim loop itself)"
+    if args.child:
+        print(json.dumps(child_counts(args.config)))
+        return
+    env = {**os.environ, "VFC_JIT": "0"}
+    r = subprocess.run(
+        [sys.executable, __file__, "--child", "--config", args.config],
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
     )
-    print("target of issue 2: real-time factor >= 40, i.e. <= 25 us a tick for everything")
+    counts = json.loads(r.stdout)
+
+    from vfc import config
+    from vfc.core.entry import ARGS, flight_arrays, fly, warm
+    from vfc.sim import load_vehicle
+
+    warm()
+    cfg = config.load(args.config)
+    dt, steps = cfg.sim.dt, 10000
+    best = float("inf")
+    for _ in range(args.repeat):
+        a = flight_arrays(1, steps + 1)
+        load_vehicle(a, 0, cfg)
+        t0 = time.perf_counter()
+        fly(0, steps + 1, 0, steps, dt, *(a[k] for k in ARGS))
+        best = min(best, time.perf_counter() - t0)
+    tick_us = best / (steps + 1) * 1e6
+    libm = {n: counts["plant"]["libm"][n] + counts["controller"]["libm"][n] for n in LIBM}
+    n_pow = counts["plant"]["pow"] + counts["controller"]["pow"]
+    n_ops = counts["plant"]["binary_ops"] + counts["controller"]["binary_ops"]
+    m = 20000
+    floors = {}
+    for label, ops in (
+        ("libm calls and powers alone", 0),
+        ("libm, powers and every binary operation", n_ops),
+    ):
+        f = straight_line(libm, n_pow, ops)
+        f(0.3, 0.9, 0.45, 0.75, 1)
+        t = float("inf")
+        for _ in range(args.repeat):
+            t0 = time.perf_counter()
+            f(0.3, 0.9, 0.45, 0.75, m)
+            t = min(t, time.perf_counter() - t0)
+        floors[label] = t / m * 1e6
+    print(
+        f"interpreter {sys.executable} (Python {platform.python_version()}); {os.cpu_count()} cpus, "
+        f"load average {os.getloadavg()[0]:.2f} (shared machine); best of {args.repeat}"
+    )
+    for what in ("plant", "controller"):
+        c = counts[what]
+        calls = ", ".join(f"{k} {v}" for k, v in c["libm"].items() if v)
+        print(f"{what:10s}: {c['binary_ops']} binary operations ({c['pow']} powers), libm: {calls}")
+    print(
+        f"compiled tick (flight loop, row included): {tick_us:.3f} us (real-time factor {1e3 / tick_us:.0f})"
+    )
+    for label, us in floors.items():
+        print(f"floor, {label}: {us:.3f} us; the tick is {tick_us / us:.2f}x of it")
 
 
 if __name__ == "__main__":

@@ -102,6 +102,12 @@ def _fly_all() -> list[list[list[float]]]:
     return out
 
 
+def _python(code: str, env: dict) -> subprocess.CompletedProcess:
+    """`python -c code` in a child interpreter with env (a timeout fails the test)."""
+    cmd = [sys.executable, "-c", code]
+    return subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=CHILD_TIMEOUT_S, check=False)
+
+
 def test_interpreted_mode_flies_the_same_source_to_the_same_telemetry(tmp_path):
     """VFC_JIT=0 in a child interpreter: the decorated laws stay Python (no numba imported) and the
     telemetry equals the compiled flight's."""
@@ -111,15 +117,7 @@ def test_interpreted_mode_flies_the_same_source_to_the_same_telemetry(tmp_path):
         "assert not j._ON and 'numba' not in sys.modules; "
         f"json.dump(test_core._fly_all(), open({out!r}, 'w')); print('numba' in sys.modules)"
     )
-    env = {**os.environ, "VFC_JIT": "0"}
-    r = subprocess.run(
-        [sys.executable, "-c", code],
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=CHILD_TIMEOUT_S,
-        check=False,
-    )
+    r = _python(code, {**os.environ, "VFC_JIT": "0"})
     assert r.returncode == 0, r.stderr[-3000:]
     assert r.stdout.strip() == "False"  # interpreted all the way: numba never imported
     interpreted = json.loads((tmp_path / "py.json").read_text())
@@ -140,17 +138,7 @@ def test_the_first_compile_is_said_once_and_the_next_run_loads_the_cache(tmp_pat
     )
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
     env.pop("VFC_JIT", None)
-    runs = [
-        subprocess.run(
-            [sys.executable, "-c", code],
-            env=env,
-            capture_output=True,
-            text=True,
-            timeout=CHILD_TIMEOUT_S,
-            check=False,
-        )
-        for _ in range(2)
-    ]
+    runs = [_python(code, env) for _ in range(2)]
     for r in runs:
         assert r.returncode == 0, r.stderr[-3000:]
     said = [ln for ln in runs[0].stderr.splitlines() if "compiled the flight core once" in ln]
