@@ -25,6 +25,15 @@ BAND = 0.02  # Table 3: "within 2 % of desired"
 TABLE3_LIMITS = {"settling_time_s": 2.0, "overshoot_pct": 5.0, "recovery_time_s": 0.5}
 
 
+@pytest.fixture(scope="session", autouse=True)
+def flight_core_compiled() -> None:
+    """Compile (or load) the flight core once, first: the vfc processes the tests start then find numba's
+    cache warm (no compile line on their stderr, no compile time inside their timeouts)."""
+    from vfc.core.entry import warm
+
+    warm(batch=True)
+
+
 @pytest.fixture(scope="session")
 def root() -> Path:
     return ROOT

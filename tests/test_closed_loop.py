@@ -244,7 +244,7 @@ def test_a_non_finite_command_is_replaced_before_the_plant(consistent_cfg):
             nav[:], a["cs"][:] = good_sp, good_c
         else:
             fly(k, k + 1, 0, steps, dt, *args)
-    rows = a["out"][:, :ROW_EULER_D, 0]  # (the telemetry columns)
+    rows = a["out"][0, :, :ROW_EULER_D]  # (the telemetry columns)
     cmd = rows[:, ROW_TAU_CMD : ROW_TAU_CMD + 4]  # the command handed to the plant
     assert a["st"][0, S_BAD] == len(bad_ticks)
     assert math.isnan(a["st"][0, S_LOST_AT])

@@ -110,7 +110,7 @@ def simulate(cfg: Config, duration: float | None = None, model: Config | None = 
     load_vehicle(a, 0, cfg, model)
     shaper = ShapedStep.from_config(cfg) if cfg.scenario.shape else None
     fly_shaped(a, [shaper], steps, dt, fly)
-    table = a["out"][:, :, 0]
+    table = a["out"][0]
     st = a["st"][0]
     lost = float(st[S_LOST_AT])
     cols = table[:, : len(COLUMNS)]

@@ -19,10 +19,12 @@ from vfc.batch.metrics import MetricsAccumulator
 from vfc.config import Config
 from vfc.core.entry import flight_arrays, fly, fly_parallel, warm
 from vfc.core.layout import ROW_EULER, ROW_POS, ROW_TAU, ROW_TAU_CMD, S_BAD, S_LOST_AT
+from vfc.jit import enabled
 from vfc.scenario import ShapedStep
 from vfc.sim import COLUMNS, fly_shaped, load_vehicle
 
-BLOCK = 8  # ticks a loop call flies before its rows go to the metrics (a multiple of NAV_DIVIDER)
+BLOCK = 64  # ticks a loop call flies before its rows go to the metrics (a multiple of NAV_DIVIDER)
+CHUNK = 8  # vehicles numba's threads take at a time (dynamic: a thread held up by other load gets fewer)
 _Y_ROWS = np.array([ROW_POS, ROW_POS + 1, ROW_POS + 2, ROW_EULER + 2])  # x, y, z, yaw
 
 
@@ -40,6 +42,17 @@ class BatchResult:
         if self.history is None:
             raise ValueError("the batch was not recorded (record=True)")
         return {name: self.history[:, j, i].tolist() for j, name in enumerate(COLUMNS)}
+
+
+def _chunks(parallel: bool):
+    """numba's parallel chunk size for the batch (a no-op context when serial or interpreted)."""
+    import contextlib
+
+    if not (parallel and enabled()):
+        return contextlib.nullcontext()
+    import numba
+
+    return numba.parallel_chunksize(CHUNK)
 
 
 def _common(cfgs: Sequence[Config], what: str, values: set) -> float:
@@ -89,14 +102,17 @@ def simulate_batch(
     acc = MetricsAccumulator(target, a["t_on"].copy(), tau_h, tau_b, pulse_end_s=a["t_off"].copy())
     history = np.empty((steps + 1, len(COLUMNS), n)) if record else None
     y = np.empty((4, n))
-    out = a["out"]
+    rows = np.empty((BLOCK, a["out"].shape[2], n))  # the block's rows, tick by tick: (columns, vehicles)
     for k0 in range(0, steps + 1, BLOCK):
         k1 = min(steps + 1, k0 + BLOCK)
-        fly_shaped(a, shapers, steps, dt, loop, r0=k0, k_end=k1, k_start=k0)
+        with _chunks(parallel):
+            fly_shaped(a, shapers, steps, dt, loop, r0=k0, k_end=k1, k_start=k0)
+        block = rows[: k1 - k0]
+        np.copyto(block, a["out"][:, : k1 - k0].transpose(1, 2, 0))
         if history is not None:
-            history[k0:k1] = out[: k1 - k0, : len(COLUMNS)]
+            history[k0:k1] = block[:, : len(COLUMNS)]
         for r in range(k1 - k0):
-            row = out[r]
+            row = block[r]
             np.take(row, _Y_ROWS, axis=0, out=y)
             tilt = row[ROW_EULER : ROW_EULER + 2]
             acc.add((k0 + r) * dt, y, row[ROW_TAU_CMD : ROW_TAU_CMD + 4], row[ROW_TAU : ROW_TAU + 4], tilt)

@@ -5,7 +5,7 @@ them once per process.
 A flight loop call flies ticks [k0, k1) of each vehicle, tick by tick as vfc.sim.simulate defines the
 scenario: the pulse switches the held plant constants, the controller runs on the state at t, a
 non-finite command is replaced by the vehicle's last good one, the plant steps (not after the last
-row), and the row (layout ROW_*) is written at out[k - r0, :, i].
+row), and the row (layout ROW_*) is written at out[i, k - r0] (each vehicle's rows contiguous).
 """
 
 from __future__ import annotations
@@ -106,7 +106,7 @@ def fly_vehicle(
         else:  # NaN never reaches the plant
             t1, t2, t3, t4 = lg[0], lg[1], lg[2], lg[3]
             s[S_BAD] += 1.0
-        row = out[k - r0, :, i]
+        row = out[i, k - r0]
         row[ROW_T] = t
         for a in range(3):
             row[ROW_POS + a] = x[X + a]
@@ -170,7 +170,7 @@ def flight_arrays(n: int, rows: int) -> dict[str, np.ndarray]:
         "last": np.zeros((n, 4)),
         "tas": np.zeros((n, 4)),
         "st": np.zeros((n, S_SIZE)),
-        "out": np.zeros((rows, ROW_SIZE, n)),  # rows x columns x vehicles
+        "out": np.zeros((n, rows, ROW_SIZE)),  # vehicles x rows x columns
     }
 
 
