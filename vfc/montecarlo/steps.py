@@ -12,6 +12,7 @@ from vfc import config
 from vfc.config import Config
 from vfc.montecarlo.running import run
 from vfc.montecarlo.sampling import VarySpec, sample
+from vfc.montecarlo.summary import about as _about
 from vfc.montecarlo.summary import summarize
 
 STEPS_TITLE = "## Random setpoint steps: survival and arrival"
@@ -109,7 +110,7 @@ def _steps_markdown(
     lines = [
         STEPS_TITLE,
         "",
-        f"Regenerate with `{STEPS_COMMAND}` (this section only; about {max(1, round(wall / 60))} min",
+        f"Regenerate with `{STEPS_COMMAND}` (this section only; about {_about(wall)}",
         f"on the 2-core machine: {n} vehicles per start and column, seed {seed}, {dur:g} s flights, every",
         "column on the same draws). Each vehicle of a start flies one random step from rest, with the",
         f"gains of `{config_path}`, no pulse and no wind. A cell is the `vfc montecarlo` run",

@@ -8,6 +8,7 @@ from vfc import config
 from vfc.config import Config
 from vfc.montecarlo.running import run
 from vfc.montecarlo.sampling import VarySpec, nominal_model, sample
+from vfc.montecarlo.summary import about as _about
 from vfc.montecarlo.summary import summarize
 
 STUDY = {
@@ -56,7 +57,7 @@ def study(
     lines = [
         "# Robustness of the paper's controller against a PX4-style PID baseline",
         "",
-        f"Regenerate with `{STUDY_COMMAND}` (about {wall / 60:.0f} min on the 2-core machine; "
+        f"Regenerate with `{STUDY_COMMAND}` (about {_about(wall)} on the 2-core machine; "
         f"{n} vehicles per case, seed {seed}, both controllers on the same draws).",
         "",
         f"Base: `{config_path}` (10 s scenario: step to (0.5, 0.8, 1.0) m, pulse at 5 s).",

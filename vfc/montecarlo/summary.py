@@ -62,3 +62,8 @@ def verdict(summary: dict) -> str:
         return f"{why}: Table 3 not scored; {lost}{tail.replace('weakest row', 'weakest measured row')}"
     part = "" if m == n else f" of the {m} whose recovery was measured"
     return f"all Table 3 rows met by {summary['pass_rate']:.1%}{part}; {lost}{tail}"
+
+
+def about(wall_s: float) -> str:
+    """A run's wall time as the docs say it: whole minutes, or tens of seconds under a minute and a half."""
+    return f"{wall_s / 60:.0f} min" if wall_s >= 90 else f"{max(10, round(wall_s, -1)):.0f} s"
