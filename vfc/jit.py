@@ -32,13 +32,14 @@ else:
 
 
 def jit(fn: Callable | None = None, *, parallel: bool = False) -> Any:
-    """numba.njit(cache=True, error_model='numpy') (a float error gives inf or NaN, as IEEE, never an
-    exception), or fn itself under VFC_JIT=0. Compilation is lazy: on the first call, never at import."""
+    """numba.njit(cache=True, error_model='numpy', nogil=True): a float error gives inf or NaN (IEEE),
+    never an exception, and a compiled call lets other threads run (Dask's worker threads fly their
+    chunks at once); or fn itself under VFC_JIT=0. Compilation is lazy: on the first call, not at import."""
 
     def wrap(f: Callable) -> Any:
         if not _ON:
             return f
-        return _njit(cache=True, error_model="numpy", parallel=parallel)(f)
+        return _njit(cache=True, error_model="numpy", nogil=True, parallel=parallel)(f)
 
     return wrap if fn is None else wrap(fn)
 

@@ -17,7 +17,7 @@ import numpy as np
 
 from vfc.batch.metrics import MetricsAccumulator
 from vfc.config import Config
-from vfc.core.entry import flight_arrays, fly, fly_parallel, warm
+from vfc.core.entry import flight_arrays, fly, fly_parallel, gather_rows, warm
 from vfc.core.layout import ROW_EULER, ROW_POS, ROW_TAU, ROW_TAU_CMD, S_BAD, S_LOST_AT
 from vfc.jit import enabled
 from vfc.scenario import ShapedStep
@@ -25,7 +25,18 @@ from vfc.sim import COLUMNS, fly_shaped, load_vehicle
 
 BLOCK = 64  # ticks a loop call flies before its rows go to the metrics (a multiple of NAV_DIVIDER)
 CHUNK = 8  # vehicles numba's threads take at a time (dynamic: a thread held up by other load gets fewer)
-_Y_ROWS = np.array([ROW_POS, ROW_POS + 1, ROW_POS + 2, ROW_EULER + 2])  # x, y, z, yaw
+# The row columns the metrics read, in this order: x, y, z, yaw; roll, pitch; tau_cmd 1-4; tau 1-4.
+_METRIC_COLS = np.array(
+    [
+        ROW_POS,
+        ROW_POS + 1,
+        ROW_POS + 2,
+        ROW_EULER + 2,
+        ROW_EULER,
+        ROW_EULER + 1,
+        *range(ROW_TAU_CMD, ROW_TAU + 4),
+    ]
+)
 
 
 @dataclass(frozen=True, slots=True)
@@ -101,21 +112,20 @@ def simulate_batch(
     tau_h = np.array([c.scenario.tau_h for c in cfgs])
     acc = MetricsAccumulator(target, a["t_on"].copy(), tau_h, tau_b, pulse_end_s=a["t_off"].copy())
     history = np.empty((steps + 1, len(COLUMNS), n)) if record else None
-    y = np.empty((4, n))
-    rows = np.empty((BLOCK, a["out"].shape[2], n))  # the block's rows, tick by tick: (columns, vehicles)
+    rows = np.empty((BLOCK, len(_METRIC_COLS), n))  # the block's metric columns tick by tick, (cols, N)
     for k0 in range(0, steps + 1, BLOCK):
         k1 = min(steps + 1, k0 + BLOCK)
         with _chunks(parallel):
             fly_shaped(a, shapers, steps, dt, loop, r0=k0, k_end=k1, k_start=k0)
-        block = rows[: k1 - k0]
-        np.copyto(block, a["out"][:, : k1 - k0].transpose(1, 2, 0))
+        if parallel and enabled():
+            gather_rows(a["out"], k1 - k0, _METRIC_COLS, rows)
+        else:  # (numpy's copy: no numba threads off the main thread, none at all under VFC_JIT=0)
+            np.copyto(rows[: k1 - k0], a["out"][:, : k1 - k0][:, :, _METRIC_COLS].transpose(1, 2, 0))
         if history is not None:
-            history[k0:k1] = block[:, : len(COLUMNS)]
+            history[k0:k1] = a["out"][:, : k1 - k0, : len(COLUMNS)].transpose(1, 2, 0)
         for r in range(k1 - k0):
-            row = block[r]
-            np.take(row, _Y_ROWS, axis=0, out=y)
-            tilt = row[ROW_EULER : ROW_EULER + 2]
-            acc.add((k0 + r) * dt, y, row[ROW_TAU_CMD : ROW_TAU_CMD + 4], row[ROW_TAU : ROW_TAU + 4], tilt)
+            m = rows[r]
+            acc.add((k0 + r) * dt, m[0:4], m[6:10], m[10:14], m[4:6])
         if progress is not None:
             progress(k1 - 1, steps)
     res = acc.finish()

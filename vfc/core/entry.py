@@ -155,6 +155,16 @@ def fly_parallel(
         )
 
 
+@jit(parallel=True)
+def gather_rows(out, rows: int, cols, dst) -> None:
+    """dst[r, j, i] = out[i, r, cols[j]] for the first `rows` rows: the columns the batch's metrics
+    read, tick by tick across the vehicles (numba's threads split the vehicles)."""
+    for i in prange(out.shape[0]):
+        for r in range(rows):
+            for j in range(cols.shape[0]):
+                dst[r, j, i] = out[i, r, cols[j]]
+
+
 def flight_arrays(n: int, rows: int) -> dict[str, np.ndarray]:
     """Zeroed arrays of a flight of n vehicles with an out buffer of `rows` rows (names: fly's args)."""
     return {
@@ -189,5 +199,6 @@ def warm(batch: bool = False) -> float:
         (fly, loop),
     ]
     if batch:
-        calls.append((fly_parallel, loop))
+        cols = np.zeros(1, dtype=np.int64)
+        calls += [(fly_parallel, loop), (gather_rows, (a["out"], 0, cols, np.zeros((1, 1, 1))))]
     return _warm(calls)
