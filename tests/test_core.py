@@ -146,3 +146,23 @@ def test_the_first_compile_is_said_once_and_the_next_run_loads_the_cache(tmp_pat
     assert "compiled" not in runs[1].stderr, runs[1].stderr
     assert runs[0].stdout == runs[1].stdout
     assert any((tmp_path / "cache").rglob("*.nbi"))  # numba's index files are there
+
+
+def test_the_compiled_tick_allocates_nothing():
+    """numba's runtime counts its allocations (NUMBA_NRT_STATS=1): a flight loop call of 2000 ticks
+    makes exactly as many as one of 10 (the call boundary's array wrappers), none a tick."""
+    cfg = str(ROOT / "configs" / "consistent.toml")
+    code = (
+        "from numba.core.runtime import rtsys; from vfc import config; "
+        "from vfc.core.entry import ARGS, flight_arrays, fly, warm; from vfc.sim import load_vehicle; "
+        f"warm(); a = flight_arrays(1, 2021); load_vehicle(a, 0, config.load({cfg!r})); "
+        "args = [a[k] for k in ARGS]; fly(0, 1, 0, 2020, 0.001, *args); d = []\n"
+        "for k0, k1 in ((1, 11), (11, 2011)):\n"
+        "    s0 = rtsys.get_allocation_stats(); fly(k0, k1, 0, 2020, 0.001, *args)\n"
+        "    s1 = rtsys.get_allocation_stats(); d.append((s1.alloc - s0.alloc, s1.mi_alloc - s0.mi_alloc))\n"
+        "print(d)"
+    )
+    r = _python(code, {**os.environ, "NUMBA_NRT_STATS": "1"})
+    assert r.returncode == 0, r.stderr[-3000:]
+    short, long_ = json.loads(r.stdout.strip().replace("(", "[").replace(")", "]"))
+    assert short == long_, (short, long_)

@@ -177,9 +177,6 @@ class Cascade(CompiledController):
 
     _tick = staticmethod(nftsm_tick)
 
-    def __init__(self, gains: Gains, x: tuple[float, ...]) -> None:
-        super().__init__(gains, x)
-
     def _reset_own(self, x) -> None:
         """d_hat_1 = d_hat_2 = 0; the attitude filter starts at the current attitude, at rest."""
         c = self.c

@@ -6,9 +6,11 @@ from __future__ import annotations
 
 from typing import Any, Protocol
 
+import numpy as np
+
 from vfc.control.setpoint import Setpoint
 from vfc.core import layout as L
-from vfc.plant.state import EULER, ROTORS
+from vfc.plant.state import EULER, ROTORS, STATE_SIZE
 
 Torques = tuple[float, float, float, float]
 
@@ -55,13 +57,11 @@ class CompiledController:
     _tick: Any  # the compiled tick (a staticmethod): (x, sp, c, g, dt) -> None, writing c
 
     def __init__(self, gains: Any, x: tuple[float, ...]) -> None:
-        import numpy as np
-
         from vfc.core.entry import warm  # (vfc.core.entry imports the controllers)
 
         warm()
         self.c = np.zeros(L.C_SIZE)
-        self._x = np.zeros(16)
+        self._x = np.zeros(STATE_SIZE)
         self._sp = np.zeros(L.SP_SIZE)
         self._sp_of: Setpoint | None = None
         self.gains = gains
