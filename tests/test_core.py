@@ -130,7 +130,8 @@ def test_interpreted_mode_flies_the_same_source_to_the_same_telemetry(tmp_path):
 
 def test_the_first_compile_is_said_once_and_the_next_run_loads_the_cache(tmp_path):
     """An empty numba cache (NUMBA_CACHE_DIR): the first run prints one line saying it compiled the
-    flight core and how long it took; the second run, same cache, prints nothing and flies the same."""
+    flight core and how long it took; the second run, same cache, prints nothing and flies the same;
+    a cache stamped with another vfc/core/layout.py is compiled again."""
     cfg = str(ROOT / "configs" / "consistent.toml")
     code = (
         "from vfc import config; from vfc.sim import simulate; "
@@ -139,12 +140,17 @@ def test_the_first_compile_is_said_once_and_the_next_run_loads_the_cache(tmp_pat
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
     env.pop("VFC_JIT", None)
     runs = [_python(code, env) for _ in range(2)]
+    # A cache made with another layout (its stamp differs) is forgotten and compiled again.
+    for mark in (tmp_path / "cache").rglob("vfc-layout.stamp"):
+        mark.write_text("another layout")
+    runs.append(_python(code, env))
     for r in runs:
         assert r.returncode == 0, r.stderr[-3000:]
     said = [ln for ln in runs[0].stderr.splitlines() if "compiled the flight core once" in ln]
     assert len(said) == 1 and " s, cached in " in said[0], runs[0].stderr
     assert "compiled" not in runs[1].stderr, runs[1].stderr
-    assert runs[0].stdout == runs[1].stdout
+    assert "compiled the flight core once" in runs[2].stderr, runs[2].stderr
+    assert runs[0].stdout == runs[1].stdout == runs[2].stdout
     assert any((tmp_path / "cache").rglob("*.nbi"))  # numba's index files are there
 
 

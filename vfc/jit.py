@@ -44,6 +44,38 @@ def jit(fn: Callable | None = None, *, parallel: bool = False) -> Any:
     return wrap if fn is None else wrap(fn)
 
 
+def refresh_cache(modules: Sequence[Any], sources: Sequence[str]) -> None:
+    """Forget numba's cached code of the compiled functions of `modules` when `sources` changed since
+    it was cached. numba keys each function's cache on its own file only, and the laws read their
+    indices from vfc/core/layout.py as constants frozen at compile time: a changed layout must not load
+    code compiled with the old one. A stamp of the sources' bytes sits in each cache folder."""
+    if not _ON:
+        return
+    import hashlib
+    from pathlib import Path
+
+    from numba.core.dispatcher import Dispatcher
+
+    stamp = hashlib.sha256(b"".join(Path(f).read_bytes() for f in sources)).hexdigest()
+    folders = {
+        Path(d._cache._cache_path)
+        for m in modules
+        for d in vars(m).values()
+        if isinstance(d, Dispatcher) and getattr(d._cache, "_cache_path", None)
+    }
+    for folder in folders:
+        mark = folder / "vfc-layout.stamp"
+        try:
+            if mark.exists() and mark.read_text() == stamp:
+                continue
+            for index in folder.glob("*.nbi"):  # (an index gone: numba compiles and writes it anew)
+                index.unlink()
+            folder.mkdir(parents=True, exist_ok=True)
+            mark.write_text(stamp)
+        except OSError:  # a cache folder numba cannot write either: it will not use it
+            continue
+
+
 def _misses(fn: Any) -> int:
     stats = getattr(fn, "stats", None)
     return sum(stats.cache_misses.values()) if stats is not None else 0

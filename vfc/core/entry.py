@@ -184,12 +184,28 @@ def flight_arrays(n: int, rows: int) -> dict[str, np.ndarray]:
     }
 
 
+def _refresh() -> None:
+    """vfc.jit.refresh_cache over every module holding compiled laws, keyed on layout.py and jit.py."""
+    import sys
+
+    from vfc import jit as jit_module
+    from vfc.core import layout
+
+    names = ("nftsm", "position", "attitude", "allocation", "rotor", "filters", "cascade", "pid")
+    modules = [sys.modules[f"vfc.control.{n}"] for n in names]
+    modules += [sys.modules["vfc.plant.dynamics"], sys.modules[__name__]]
+    jit_module.refresh_cache(modules, [layout.__file__, jit_module.__file__])
+
+
 ARGS = ("xs", "cs", "gs", "calm", "pulse", "t_on", "t_off", "sps", "goal", "last", "tas", "st", "out")
 
 
 def warm(batch: bool = False) -> float:
     """Compile (or load from numba's cache) the core's entry points once per process: the controller
-    tick, the plant step, the serial flight loop, and with batch=True the parallel one too."""
+    tick, the plant step, the serial flight loop, and with batch=True the parallel one too. A cache
+    compiled with another vfc/core/layout.py is forgotten first (vfc.jit.refresh_cache)."""
+    if not getattr(fly, "signatures", True):  # (compiled, and nothing loaded yet in this process)
+        _refresh()
     a = flight_arrays(1, 1)
     x, c, g, sp = a["xs"][0], a["cs"][0], a["gs"][0], a["sps"][0, 0]
     loop = (0, 0, 0, 0, 0.001, *(a[k] for k in ARGS))
