@@ -1,10 +1,11 @@
 """batch == sequential, bit for bit, vehicle by vehicle (the cases are in batch_cases.py).
 
-numpy's SIMD builds of power, arcsin, arctan2, exp and tan (AVX2/AVX-512 dispatch) differ from libm in
-the last bit on some inputs, and the sliding-mode laws' switching amplifies one bit to 2.5e-7 m within
-seconds. The strict comparison is therefore made with numpy's CPU dispatch held at its baseline (the
-same elementary functions as `math`): where this machine dispatches to more, the cases run in a child
-interpreter with NPY_DISABLE_CPU_FEATURES naming those targets. Production runs keep the fast paths.
+The flights are the same compiled tick (vfc.core.entry.fly_vehicle) either way, so their telemetry is
+equal by construction. The metrics accumulator is numpy, whose SIMD builds of cos and arccos (AVX2 /
+AVX-512 dispatch) differ from libm in the last bit on some inputs (peak_tilt_rad by one ulp): the
+strict comparison with flight_metrics is made with numpy's CPU dispatch held at its baseline (the same
+elementary functions as `math`), in a child interpreter with NPY_DISABLE_CPU_FEATURES naming the targets
+this machine dispatches to. Production runs keep the fast paths.
 """
 
 from __future__ import annotations

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from vfc.control.position import PositionGains, invert_thrust, position_law
 
 TAKEOFF_THROTTLE = 0.65  # PX4's _checkTakeoff: throttle above 65 % lifts off in Position and Altitude
@@ -110,14 +112,17 @@ def altitude_attitude(
     yaw_d: float,
     d_hat_z: float,
     g: PositionGains,
+    gp: np.ndarray | None = None,
 ) -> tuple[float, float, float, float, bool]:
     """Altitude mode through the paper's laws: the z axis of the position law (u_{1,z} toward the
     height reference z_d = (z, z', z'') with the adaptive estimate d_hat_z) and the stick's horizontal
     acceleration make u1, and the thrust inversion gives (T, phi_d, theta_d) within its tilt limit.
-    Returns (T N, phi_d, theta_d rad, s_z the z sliding variable, limited?)."""
-    x, y = pos[0], pos[1]
+    Returns (T N, phi_d, theta_d rad, s_z the z sliding variable, limited?). gp: g.packed(), the block the
+    compiled laws read (packed here when not given)."""
+    gp = g.packed() if gp is None else gp
+    p, v = (pos[0], pos[1], pos[2]), (vel[0], vel[1], vel[2])
     u1, s = position_law(
-        pos, vel, (x, y, z_d[0]), (vel[0], vel[1], z_d[1]), (0.0, 0.0, z_d[2]), (0.0, 0.0, d_hat_z), g
+        p, v, (p[0], p[1], z_d[0]), (v[0], v[1], z_d[1]), (0.0, 0.0, z_d[2]), (0.0, 0.0, d_hat_z), gp, 0
     )
-    thrust, roll_d, pitch_d, limited = invert_thrust((acc_xy[0], acc_xy[1], u1[2]), yaw_d, g)
+    thrust, roll_d, pitch_d, limited = invert_thrust((acc_xy[0], acc_xy[1], u1[2]), yaw_d, gp, 0)
     return thrust, roll_d, pitch_d, s[2], limited

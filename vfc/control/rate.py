@@ -19,10 +19,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from vfc.config import Config
+from vfc.core.layout import C_RATE_I, C_RATE_PREV, RG_I_MAX, RG_INERTIA, RG_KD, RG_KI, RG_KP, SP_RATE, Packed
+from vfc.jit import jit
+from vfc.plant.state import P
 
 
 @dataclass(frozen=True, slots=True)
-class RateGains:
+class RateGains(Packed):
     """K_P, K_I, K_D per body axis (roll, pitch, yaw), the integral limit and J."""
 
     kp: tuple[float, float, float]  # 1/s (angular acceleration per rate error)
@@ -43,6 +46,7 @@ class RateGains:
         )
 
 
+@jit
 def rate_axis(
     e: float, d_rate: float, integ: float, kp: float, ki: float, kd: float, i_max: float, dt: float
 ) -> tuple[float, float]:
@@ -54,21 +58,25 @@ def rate_axis(
     return alpha, integ
 
 
-def rate_law(
-    rate_sp: tuple[float, float, float],
-    rate: tuple[float, ...],
-    rate_prev: tuple[float, ...],
-    integ: tuple[float, ...],
-    g: RateGains,
-    dt: float,
-) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
-    """tau_a (body FLU, N m) = J alpha toward rate_sp, and the new integrals; rate_prev is the measured
-    rate one tick ago (its difference is Omega')."""
-    kp, ki, kd, lim = g.kp, g.ki, g.kd, g.i_max
-    e0, e1, e2 = rate_sp[0] - rate[0], rate_sp[1] - rate[1], rate_sp[2] - rate[2]
-    d0, d1, d2 = (rate[0] - rate_prev[0]) / dt, (rate[1] - rate_prev[1]) / dt, (rate[2] - rate_prev[2]) / dt
-    a0, i0 = rate_axis(e0, d0, integ[0], kp[0], ki[0], kd[0], lim, dt)
-    a1, i1 = rate_axis(e1, d1, integ[1], kp[1], ki[1], kd[1], lim, dt)
-    a2, i2 = rate_axis(e2, d2, integ[2], kp[2], ki[2], kd[2], lim, dt)
-    jx, jy, jz = g.inertia
-    return (jx * a0, jy * a1, jz * a2), (i0, i1, i2)
+@jit
+def rate_law(x, sp, c, g, o: int, dt: float) -> tuple[float, float, float]:
+    """tau_a (body FLU, N m) = J alpha toward the body rates sp[SP_RATE:] from state x; g[o:] is a packed
+    RateGains; the integrals and the previous tick's rates (Omega' is their difference) live in c at
+    C_RATE_I, C_RATE_PREV and are updated."""
+    lim = g[o + RG_I_MAX]
+    a0 = a1 = a2 = 0.0
+    for i in range(3):
+        r = x[P + i]
+        e = sp[SP_RATE + i] - r
+        d = (r - c[C_RATE_PREV + i]) / dt
+        alpha, c[C_RATE_I + i] = rate_axis(
+            e, d, c[C_RATE_I + i], g[o + RG_KP + i], g[o + RG_KI + i], g[o + RG_KD + i], lim, dt
+        )
+        c[C_RATE_PREV + i] = r
+        if i == 0:
+            a0 = alpha
+        elif i == 1:
+            a1 = alpha
+        else:
+            a2 = alpha
+    return g[o + RG_INERTIA] * a0, g[o + RG_INERTIA + 1] * a1, g[o + RG_INERTIA + 2] * a2

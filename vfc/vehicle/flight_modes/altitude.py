@@ -10,10 +10,13 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from vfc.config import Config
 from vfc.control.manual import altitude_attitude, stick_tilt_acc
 from vfc.control.position import PositionGains, adapt
 from vfc.control.setpoint import AttitudeSetpoint, Setpoint
+from vfc.core.layout import P_AXES
 from vfc.flight_types import Mode, Motors
 from vfc.plant.state import POS, VEL, VX, VY, X, Y
 from vfc.vehicle.flight_modes.base import State
@@ -31,11 +34,13 @@ class AltitudeMode(ManualMode):
         super().__init__()
         self._cfg: Config | None = None
         self._gains: PositionGains | None = None
+        self._packed: np.ndarray | None = None  # the gains as the compiled laws read them
         self._dz = 0.0  # d_hat_{1,z} of the z law, m/s^2
 
     def _position_gains(self, v: VehicleBase) -> PositionGains:
         if self._gains is None or self._cfg is not v.cfg:
             self._cfg, self._gains = v.cfg, PositionGains.from_config(v.cfg)
+            self._packed = self._gains.packed()
         return self._gains
 
     def enter(self, v: VehicleBase, prev: Mode) -> None:
@@ -55,9 +60,9 @@ class AltitudeMode(ManualMode):
         pitch, roll = self._tilt_stick(v, s, dtn)
         acc = stick_tilt_acc(pitch, roll, yaw, math.radians(f.man_tilt_max), gp.gravity)
         thrust, roll_d, pitch_d, s_z, limited = altitude_attitude(
-            x[POS], x[VEL], (r[2], rv[2], ra[2]), acc, yaw, self._dz, gp
+            x[POS], x[VEL], (r[2], rv[2], ra[2]), acc, yaw, self._dz, gp, self._packed
         )
         if not (limited and gp.antiwindup):
-            self._dz = adapt((0.0, 0.0, self._dz), (0.0, 0.0, s_z), gp.axes, dtn)[2]
+            self._dz = adapt((0.0, 0.0, self._dz), (0.0, 0.0, s_z), self._packed, P_AXES, dtn)[2]
         v.att_sp = AttitudeSetpoint((roll_d, pitch_d, yaw), thrust)
         v.sp = Setpoint((x[X], x[Y], r[2]), yaw, (0.0, 0.0, rv[2]))
