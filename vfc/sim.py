@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from vfc import csvout
 from vfc.config import Config
 from vfc.control.factory import make_controller
 from vfc.plant.dynamics import Plant, PlantParams
@@ -56,11 +57,8 @@ class SimResult:
         return [r[i] for r in self.rows]
 
     def write_csv(self, path: Path) -> None:
-        """Write all rows at once, 10 significant digits (one % format per row: the fastest path)."""
-        fmt = ",".join(["%.10g"] * len(self.columns))
-        lines = [",".join(self.columns)]
-        lines.extend([fmt % r for r in self.rows])
-        path.write_text("\n".join(lines) + "\n")
+        """Write all rows at once, each value "%.10g" (vfc/csvout.py: a compiled loop, the same bytes)."""
+        csvout.write_csv(path, self.columns, self.rows)
 
 
 def simulate(cfg: Config, duration: float | None = None, model: Config | None = None) -> SimResult:
