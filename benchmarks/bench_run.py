@@ -5,11 +5,14 @@ How it measures (one run, figures printed with their targets):
   on the GCS link (target < 1.5 s);
 - CPU at --speed 1, 1 kHz, default telemetry on both default links (GCS and API), each drained by a
   raw UDP listener: the process's user+system CPU time (from /proc/PID/stat) over a steady window after
-  start-up, as a share of one core (target <= 15 %);
+  start-up, as a share of one core (target <= 3 %, issue 14; it was <= 15 %);
 - worst tick lateness and late ticks (started more than one tick late): from vfc run's exit statistics;
-- real-time factor at --speed max with the same telemetry: from vfc run's exit statistics (target >= 20).
+- real-time factor at --speed max with the same telemetry: from vfc run's exit statistics (target >= 100,
+  issue 14; it was >= 20).
 Every figure is taken flying `--scenario` (all three loops every tick); CPU and lateness are also
-printed for a disarmed vehicle idling on the ground, for comparison.
+printed for a disarmed vehicle idling on the ground, for comparison. The header gives the interpreter,
+the machine and the pure-Python reference step (benchmarks/_timing.py); benchmarks/bench_cli.py reuses
+run() for its `vfc run` part.
 
 Usage: python benchmarks/bench_run.py [--config configs/consistent.toml] [--seconds 20]
 """
@@ -18,7 +21,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import re
 import socket
 import subprocess
@@ -26,6 +28,8 @@ import sys
 import threading
 import time
 from pathlib import Path
+
+from _timing import header  # benchmarks/ is on sys.path when run as a script
 
 ROOT = Path(__file__).resolve().parents[1]
 STATS = re.compile(
@@ -76,17 +80,24 @@ def _has_heartbeat(data: bytes) -> bool:
     return False
 
 
-def _cpu_s(pid: int) -> float:
+def cpu_s(pid: int) -> float:
+    """User + system CPU seconds of a process so far (/proc/PID/stat)."""
     fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def run_env() -> dict[str, str]:
+    """The environment of a spawned `python -m vfc`: this checkout first on PYTHONPATH."""
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, (str(ROOT), env.get("PYTHONPATH"))))
+    return env
 
 
 def run(
     config: str, speed: str, seconds: float, sample: bool, flying: bool = True, links: bool = True
 ) -> dict:
     gcs, api = Drain(), Drain()
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join(filter(None, (str(ROOT), env.get("PYTHONPATH"))))
+    env = run_env()
     cmd = [
         sys.executable,
         "-m",
@@ -116,10 +127,10 @@ def run(
             while gcs.first_heartbeat is None and proc.poll() is None and time.perf_counter() - t0 < 10:
                 time.sleep(0.01)
             time.sleep(2.0)  # let start-up settle
-            c0, w0 = _cpu_s(proc.pid), time.perf_counter()
+            c0, w0 = cpu_s(proc.pid), time.perf_counter()
             window = max(1.0, seconds - 4.0)
             time.sleep(window)
-            c1, w1 = _cpu_s(proc.pid), time.perf_counter()
+            c1, w1 = cpu_s(proc.pid), time.perf_counter()
             out["cpu_share"] = (c1 - c0) / (w1 - w0)
             out["cpu_window_s"] = w1 - w0
         _, err = proc.communicate(timeout=seconds * 5 + 60)
@@ -149,20 +160,19 @@ def main() -> int:
     ap.add_argument("--config", default=str(ROOT / "configs" / "consistent.toml"))
     ap.add_argument("--seconds", type=float, default=20.0, help="simulated seconds per run")
     args = ap.parse_args()
+    header(f"vfc run benchmark ({args.config}, 1 kHz base tick, default telemetry on GCS + API links)")
     rt = run(args.config, "1", args.seconds, sample=True)
     fast = run(args.config, "max", args.seconds, sample=False)
     bare = run(args.config, "max", args.seconds, sample=False, links=False)
     idle = run(args.config, "1", args.seconds, sample=True, flying=False)
     hb = rt["first_heartbeat_s"]
-    print(f"vfc run benchmark ({args.config}, 1 kHz base tick, default telemetry on GCS + API links)")
-    print(f"  interpreter: {sys.executable} (Python {platform.python_version()})")
     print("  flying the config's scenario (--scenario: armed, OFFBOARD on its setpoint, pulse at 5 s),")
     print("  so all three control loops run every tick:")
     print(f"  start to first HEARTBEAT:   {hb:.3f} s   (target < 1.5 s; ratio {hb / 1.5:.2f})")
     print(
         f"  CPU at --speed 1:           {rt['cpu_share'] * 100:.1f} % of one core"
         f" over {rt['cpu_window_s']:.1f} s"
-        f"   (target <= 15 %; ratio {rt['cpu_share'] / 0.15:.2f})"
+        f"   (target <= 3 %; ratio {rt['cpu_share'] / 0.03:.2f})"
     )
     print(
         f"  lateness at --speed 1:      worst {rt['worst_ms']:.2f} ms,"
@@ -170,7 +180,7 @@ def main() -> int:
         f" ({rt['late'] / rt['ticks'] * 100:.2f} %), real-time factor {rt['rtf']:.3f}"
     )
     print(
-        f"  real-time factor, max:      {fast['rtf']:.1f}   (target >= 20; ratio {fast['rtf'] / 20:.2f}); "
+        f"  real-time factor, max:      {fast['rtf']:.1f}   (target >= 100; ratio {fast['rtf'] / 100:.2f}); "
         f"{fast['datagrams']} datagrams sent in {fast['wall_s']:.2f} s"
     )
     print(
