@@ -37,8 +37,9 @@ _FIELD = 18  # at most 17 bytes of text ("-1.234567891e-100") and a separator
 _PAYS_ROWS = 100_000  # rows whose Python formatting (about 4 us each) costs more than loading numba
 
 
-def _put(v: float, out: np.ndarray, p: int, pow10: np.ndarray) -> int:
-    """Write "%.10g" % v at out[p:]; the position after it, or -1 if Python must format v."""
+def _put(v: float, bits: int, out: np.ndarray, p: int, pow10: np.ndarray) -> int:
+    """Write "%.10g" % v at out[p:] (bits: v's IEEE 754 bits); the position after it, or -1 if Python
+    must format v."""
     a = abs(v)
     if not a <= _LIMIT:  # also nan and inf
         return -1
@@ -50,7 +51,7 @@ def _put(v: float, out: np.ndarray, p: int, pow10: np.ndarray) -> int:
         return p + 1
     if a < 1.0 / _LIMIT:
         return -1
-    x = math.floor((math.frexp(a)[1] - 1) * 0.30102999566398120)  # log10(a), maybe one low
+    x = math.floor((((bits >> 52) & 0x7FF) - 1023) * 0.30102999566398120)  # log10(a), maybe one low
     s = a * pow10[9 - x + _POW_OFF]
     if s < 1e9 or s >= 1e10:  # one off: move by one and scale again
         x += -1 if s < 1e9 else 1
@@ -62,7 +63,7 @@ def _put(v: float, out: np.ndarray, p: int, pow10: np.ndarray) -> int:
     if m >= np.uint64(10_000_000_000):  # rounded up to 10^10: the next power, one digit
         m = np.uint64(1_000_000_000)
         x += 1
-    ten = np.uint64(10)
+    ten, zero = np.uint64(10), np.uint64(_ZERO)  # unsigned throughout (int64 + uint64 is a float)
     n = 10  # significant digits once trailing zeros are dropped
     while m % ten == 0:
         m //= ten
@@ -80,7 +81,7 @@ def _put(v: float, out: np.ndarray, p: int, pow10: np.ndarray) -> int:
     e = end - 1
     for _ in range(frac):  # the digits, last first: the fraction's, the dot, the rest
         q = m // ten
-        out[e] = _ZERO + (m - q * ten)
+        out[e] = zero + (m - q * ten)
         m = q
         e -= 1
     if frac > 0:
@@ -88,7 +89,7 @@ def _put(v: float, out: np.ndarray, p: int, pow10: np.ndarray) -> int:
         e -= 1
     for _ in range(n - frac):
         q = m // ten
-        out[e] = _ZERO + (m - q * ten)
+        out[e] = zero + (m - q * ten)
         m = q
         e -= 1
     p = end
@@ -112,12 +113,13 @@ def _put(v: float, out: np.ndarray, p: int, pow10: np.ndarray) -> int:
 def _rows(table: np.ndarray, out: np.ndarray, ends: np.ndarray, pow10: np.ndarray) -> int:
     """Write every row of table as a CSV line into out; ends[i] is where row i's line ends. A row that
     Python must format is left empty (ends[i] == ends[i - 1]) and counted in the result."""
+    bits = table.view(np.int64)  # the binary exponent is read from the bits (no libm call)
     p = 0
     left = 0
     for i in range(table.shape[0]):
         start = p
         for j in range(table.shape[1]):
-            p = _put(table[i, j], out, p, pow10)
+            p = _put(table[i, j], bits[i, j], out, p, pow10)
             if p < 0:
                 break
             out[p] = _COMMA if j < table.shape[1] - 1 else _NL
