@@ -165,7 +165,7 @@ def _montecarlo(args: argparse.Namespace) -> int:
     client = cluster = None
     if args.scheduler or args.local_cluster:
         try:
-            from dask.distributed import Client, LocalCluster
+            from dask.distributed import Client
         except ImportError:
             msg = "--scheduler/--local-cluster need the 'dask' extra: pip install 'vfc[dask]'"
             raise VfcError(msg) from None
@@ -175,8 +175,9 @@ def _montecarlo(args: argparse.Namespace) -> int:
             except (OSError, ValueError, TypeError) as exc:  # unreachable, or not an address
                 raise VfcError(f"--scheduler {args.scheduler}: {exc}") from None
         else:
-            cluster = LocalCluster(n_workers=args.local_cluster, threads_per_worker=1, host="127.0.0.1",
-                                   dashboard_address=None)
+            from vfc.montecarlo.cluster import local_cluster
+
+            cluster = local_cluster(args.local_cluster)  # numba threads: cores // workers each
             client = Client(cluster)
     t0 = time.perf_counter()
     try:
@@ -326,7 +327,8 @@ def build_parser() -> argparse.ArgumentParser:
     mc.add_argument("--scheduler", default=None, metavar="ADDRESS",
                     help="dask.distributed scheduler address, extra 'dask' (default: none, local)")
     mc.add_argument("--local-cluster", type=int, default=0, metavar="N",
-                    help="start a local Dask cluster of N workers (default: 0, none)")
+                    help="start a local Dask cluster of N worker processes, each with cores // N numba "
+                    "threads (default: 0, none)")
     mc.add_argument("--map", default=None, metavar="A,B",
                     help="two --vary names for the pass/fail map (default: the first two varied)")
     mc.add_argument("--no-plots", action="store_true", help="skip the PNG plots")

@@ -34,6 +34,7 @@ _LIMIT = 1e290  # beyond 10^+-290 Python formats the row
 _TIE = 1e-4  # distance to a half-integer under which Python formats the row
 _COMMA, _NL, _MINUS, _PLUS, _DOT, _ZERO, _E = 44, 10, 45, 43, 46, 48, 101
 _FIELD = 18  # at most 17 bytes of text ("-1.234567891e-100") and a separator
+_BLOCK = 2048  # rows a call of the compiled loop: its buffer (about 0.8 MB) stays in cache
 _PAYS_ROWS = 100_000  # rows whose Python formatting (about 4 us each) costs more than loading numba
 
 
@@ -177,17 +178,19 @@ def csv_bytes(columns: Sequence[str], rows: np.ndarray | Sequence[Sequence[float
     if table.ndim != 2 or table.shape[1] != len(columns):
         raise ValueError(f"rows of shape {table.shape} for {len(columns)} columns")
     table = np.ascontiguousarray(table)
-    out = np.empty(table.size * _FIELD, np.uint8)
-    ends = np.empty(table.shape[0], np.int64)
-    left = kernel(table, out, ends, _pow10())
-    if not left:
-        return head + out[: ends[-1] if len(ends) else 0].tobytes()
-    parts, p = [head], 0
-    for i in np.flatnonzero(np.diff(ends, prepend=0) == 0).tolist():
-        parts.append(out[p : ends[i]].tobytes())
-        parts.extend(s.encode() for s in _python_lines(table[i : i + 1], len(columns)))
-        p = ends[i]
-    parts.append(out[p : ends[-1]].tobytes())
+    out = np.empty(min(len(table), _BLOCK) * table.shape[1] * _FIELD, np.uint8)  # reused: stays in cache
+    ends = np.empty(min(len(table), _BLOCK), np.int64)
+    parts = [head]
+    for b in range(0, len(table), _BLOCK):
+        block = table[b : b + _BLOCK]
+        left = kernel(block, out, ends, _pow10())
+        p = 0
+        if left:  # splice in Python's text of the rows left empty
+            for i in np.flatnonzero(np.diff(ends[: len(block)], prepend=0) == 0).tolist():
+                parts.append(out[p : ends[i]].tobytes())
+                parts.extend(s.encode() for s in _python_lines(block[i : i + 1], len(columns)))
+                p = ends[i]
+        parts.append(out[p : ends[len(block) - 1]].tobytes())
     return b"".join(parts)
 
 
