@@ -5,17 +5,18 @@ Parts (--part, default all), each printed with how it was measured:
   flight, wall time of the whole process (spawn to exit), best of --repeat each; the marginal cost is
   (t22 - t2) / 20 s of simulated time, so start-up (interpreter, imports, loading compiled code) cancels
   out; printed as a real-time factor (target >= 100).
-- montecarlo: `vfc montecarlo --n N --duration 10` for each N of --mc-n and each --workers of
-  --mc-workers, the whole command (plots included unless --mc-no-plots) timed from spawn to exit, best of
-  --repeat; vehicle-steps/s = N x (ticks of a 10 s flight, t = 0 included) / wall (target >= 3M on both
-  cores at N = 1000).
+- montecarlo: `vfc montecarlo --n N --duration 10 --chunk ceil(N / K)` for each N of --mc-n and each
+  --workers K of --mc-workers (a chunk a process), the whole command (plots included unless
+  --mc-no-plots) timed from spawn to exit, best of --repeat; vehicle-steps/s = N x (ticks of a 10 s
+  flight, t = 0 included) / wall (target >= 3M on both cores at N = 1000).
 - run: `vfc run` flying its scenario with default telemetry on both links (benchmarks/bench_run.py's
   run(): a raw UDP drain on each): CPU of one core at --speed 1 over a steady window (/proc/PID/stat)
   (target <= 3 %), real-time factor at --speed max from vfc run's exit statistics (target >= 100).
-- swarm: `vfc swarm --count 20 --speed 1` (vehicles disarmed on the ground, each a `vfc run` client of
-  the swarm's Zenoh router), after all are heard on the bus: the vehicles' CPU over --seconds from
-  /proc, per vehicle; late ticks from each vehicle's exit statistics (SIGTERM), against the quiet
-  baseline: one `vfc run`, disarmed, alone, for the same time.
+- swarm: `vfc swarm --count 20 --speed 1 --log info` (vehicles disarmed on the ground, each a `vfc run`
+  client of the swarm's Zenoh router), after all are heard on the bus: the vehicles' CPU over --seconds
+  from /proc, per vehicle; late ticks from each vehicle's exit statistics (SIGTERM), whole life and
+  from its 10 s periodic log on (start-up excluded), against the quiet baseline: one `vfc run`,
+  disarmed, alone, for --seconds.
 Every run spawns `python -m vfc` from this checkout (PYTHONPATH), so it measures the code installed here.
 The machine may be shared with other jobs: compare figures as ratios within one run, and with the
 reference step printed in the header (benchmarks/_timing.py).
@@ -85,14 +86,17 @@ def bench_montecarlo(
     with tempfile.TemporaryDirectory() as tmp:
         for n in sizes:
             for k in workers:
+                chunk = -(-n // k)  # one chunk a worker process
                 argv = ["montecarlo", "--config", cfg_path, "--n", str(n), "--duration", "10", "--out",
                         str(Path(tmp) / f"m{n}_{k}"), "--vary", "VEH_MASS=rel:uniform:-0.2,0.2",
-                        "--workers", str(k), *([] if plots else ["--no-plots"])]  # fmt: skip
+                        "--workers", str(k), "--chunk", str(chunk)]  # fmt: skip
+                argv += [] if plots else ["--no-plots"]
                 wall = best_s(lambda argv=argv: _vfc(argv, 3600), repeat)
                 us = wall / (n * ticks) * 1e6
                 target = "  (target >= 3,000,000 at N = 1000 on both cores)" if n == 1000 and k > 1 else ""
-                print(f"  N = {n:6d}, --workers {k}: {wall:7.2f} s, {1e6 / us:12,.0f} vehicle-steps/s "
-                      f"({us:.3f} us a vehicle-step = {us / ref_us:.3f} ref){target}")  # fmt: skip
+                print(f"  N = {n:6d}, --workers {k} --chunk {chunk}: {wall:7.2f} s, {1e6 / us:12,.0f} "
+                      f"vehicle-steps/s ({us:.3f} us a vehicle-step = {us / ref_us:.3f} ref)"
+                      + target)  # fmt: skip
 
 
 def bench_run(cfg_path: str, seconds: float, ref_us: float) -> None:
@@ -128,7 +132,7 @@ def bench_swarm(cfg_path: str, count: int, seconds: float) -> None:
 
     ep, ns = f"tcp/127.0.0.1:{free_tcp_port()}", f"benchcli{os.getpid()}"
     cmd = [sys.executable, "-m", "vfc", "swarm", "--config", cfg_path, "--count", str(count), "--speed", "1",
-           "--zenoh-listen", ep, "--zenoh-namespace", ns]  # fmt: skip
+           "--zenoh-listen", ep, "--zenoh-namespace", ns, "--log", "info"]  # fmt: skip
     swarm = subprocess.Popen(cmd, cwd=ROOT, env=run_env(), stdin=subprocess.DEVNULL,
                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)  # fmt: skip
     try:
@@ -143,9 +147,16 @@ def bench_swarm(cfg_path: str, count: int, seconds: float) -> None:
     finally:
         swarm.send_signal(signal.SIGTERM)
         _, err = swarm.communicate(timeout=60)
-    stats = [STATS.search(line) for line in err.splitlines() if line.startswith("vfc run: sim")]
-    late = [int(m.group(5)) for m in stats if m]
-    ticks = sum(int(m.group(4)) for m in stats if m)
+    # Each vehicle logs its loop statistics (cumulative) every 10 s of wall time (--log info) and at
+    # exit: the first `count` periodic lines are the vehicles' 10 s marks, so exit minus those sums is
+    # the late ticks from each vehicle's 10th second on, start-up excluded.
+    lines = err.splitlines()
+    marks = [m for m in (STATS.search(x) for x in lines if "vfc: loop: sim" in x) if m][:count]
+    ends = [m for m in (STATS.search(x) for x in lines if "vfc run: sim" in x) if m]
+    late = [int(m.group(5)) for m in ends]
+    ticks = sum(int(m.group(4)) for m in ends)
+    steady_late = sum(late) - sum(int(m.group(5)) for m in marks)
+    steady_ticks = ticks - sum(int(m.group(4)) for m in marks)
     share = (c1 - c0) / (w1 - w0)
     base = run_vehicle(cfg_path, "1", seconds, sample=True, flying=False)
     print(f"vfc swarm --count {count} --speed 1 (vehicles disarmed, Zenoh state at 100 Hz each):")
@@ -154,8 +165,15 @@ def bench_swarm(cfg_path: str, count: int, seconds: float) -> None:
           f"once all were heard on the bus = {each:.2f} % per vehicle (/proc)")  # fmt: skip
     print(f"  late ticks (each vehicle's exit statistics, whole life incl. start-up): {sum(late)} of {ticks} "
           f"in {len(late)} vehicles, per vehicle {late}")  # fmt: skip
+    if len(marks) == count == len(ends):
+        print(f"  late ticks from each vehicle's 10 s mark (its periodic log) to its exit: {steady_late} of "
+              f"{steady_ticks} ({steady_late / max(steady_ticks, 1) * 100:.3f} %)")  # fmt: skip
+    else:
+        print(f"  (found exit statistics of {len(ends)} and 10 s marks of {len(marks)} of the {count} "
+              "vehicles: the rest were killed after the 5 s grace or did not log at 10 s)")  # fmt: skip
     print(f"  quiet baseline, one `vfc run` disarmed alone for {seconds:g} s: {base['late']} late of "
-          f"{base['ticks']}, CPU {base['cpu_share'] * 100:.2f} % of one core")  # fmt: skip
+          f"{base['ticks']} ({base['late'] / max(base['ticks'], 1) * 100:.3f} %, whole life), "
+          f"CPU {base['cpu_share'] * 100:.2f} % of one core")  # fmt: skip
 
 
 def _opened(g) -> bool:
