@@ -7,15 +7,15 @@ each value into sign, decimal exponent X and its 10 significant digits m (10^9 <
 arithmetic and writes the layout "%.10g" chooses: fixed for -4 <= X < 10, else exponent with a sign and
 at least two digits, trailing zeros dropped.
 
-Exactness: m = rint(|v| * 10^(9 - X)). The product is one rounding of the exact value (the power of ten
-is correctly rounded), an error of at most about 2.3e-6 on a 10^10 scale, so m is the correctly rounded
-significand unless the scaled value lies within 1e-4 of a half-integer. A row holding such a value, or a
-value that is not finite or beyond 10^+-290, is formatted by Python's "%.10g" instead (rare: a few rows in
-10^5 for telemetry). The text is therefore byte-identical to "%.10g" % v; tests/test_csvout.py compares
-the two over random, edge and telemetry values. Without numba, with the JIT switched off (VFC_JIT=0 or
-NUMBA_DISABLE_JIT=1), or for a table too small to pay for loading numba when nothing has loaded it yet,
-every row is formatted by Python's "%": the same bytes, about 4x slower. The loop compiles once (about
-1 s) into numba's on-disk cache.
+Exactness: m = rint(|v| * 10^(9 - X)). The power of ten is correctly rounded and the product rounded
+once, a relative error of at most 2^-52, so at most 2.3e-6 on the 10^10 scale (floor and the fraction
+s - floor(s) are exact); m is therefore the correctly rounded significand unless the scaled value lies
+within 1e-5 of a half-integer. A row holding such a value (one in a few thousand telemetry rows), or a
+value that is not finite or beyond 10^+-290, is formatted by Python's "%.10g" instead. The text is
+byte-identical to "%.10g" % v; tests/test_csvout.py compares the two over random, edge and telemetry
+values. Without numba, with the JIT switched off (VFC_JIT=0 or NUMBA_DISABLE_JIT=1), or for a table too
+small to pay for loading numba when nothing has loaded it yet, every row is formatted by Python's "%":
+the same bytes, 3-4x slower. The loop compiles once (about 1 s) into numba's on-disk cache.
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ import numpy as np
 
 _POW_OFF = 300  # POW10[k + _POW_OFF] = 10^k, k = -300 .. 300
 _LIMIT = 1e290  # beyond 10^+-290 Python formats the row
-_TIE = 1e-4  # distance to a half-integer under which Python formats the row
+_TIE = 1e-5  # distance to a half-integer under which Python formats the row (4x the error bound)
 _COMMA, _NL, _MINUS, _PLUS, _DOT, _ZERO, _E = 44, 10, 45, 43, 46, 48, 101
 _FIELD = 18  # at most 17 bytes of text ("-1.234567891e-100") and a separator
 _BLOCK = 2048  # rows a call of the compiled loop: its buffer (about 0.8 MB) stays in cache
