@@ -5,8 +5,10 @@ and JIT switches, and fly the same vehicles to the same results as one process."
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
+import cloudpickle
 import numpy as np
 from dask.distributed import Client
 
@@ -17,6 +19,7 @@ from vfc.montecarlo.cluster import local_cluster, numba_threads, usable_cores, w
 
 ROOT = Path(__file__).resolve().parents[1]
 CONS = ROOT / "configs" / "consistent.toml"
+cloudpickle.register_pickle_by_value(sys.modules[__name__])  # the workers run this file's functions
 
 
 def test_threads_per_worker_never_oversubscribe_the_cores():
@@ -62,3 +65,24 @@ def test_cli_local_cluster_flies_and_writes_the_same_summary(tmp_path, capsys):
     one, dask = (json.loads((tmp_path / d / "summary.json").read_text()) for d in ("one", "dask"))
     assert (tmp_path / "one" / "runs.csv").read_text() == (tmp_path / "dask" / "runs.csv").read_text()
     assert one == dask and one["n"] == 4
+
+
+def _compiled_csv_loop_cache_use() -> tuple[int, int]:
+    """In a worker: call csvout's compiled loop once; (disk-cache hits, misses) of its dispatcher."""
+    from vfc import csvout
+
+    loop = csvout._compiled()
+    loop(np.ones((1, 1)), np.empty(64, np.uint8), np.empty(1, np.int64), csvout._pow10())
+    return sum(loop.stats.cache_hits.values()), sum(loop.stats.cache_misses.values())
+
+
+def test_local_cluster_workers_load_compiled_code_from_the_shared_disk_cache(tmp_path, monkeypatch):
+    """The first worker compiles (a miss) into this process's NUMBA_CACHE_DIR, the second loads it."""
+    cache = tmp_path / "numba-cache"
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(cache))
+    with local_cluster(2) as cluster, Client(cluster) as client:
+        first, second = sorted(client.scheduler_info()["workers"])
+        compiled = client.run(_compiled_csv_loop_cache_use, workers=[first])[first]
+        loaded = client.run(_compiled_csv_loop_cache_use, workers=[second])[second]
+    assert compiled == (0, 1) and loaded == (1, 0)
+    assert any(p.suffix == ".nbi" for p in cache.rglob("*"))  # numba's index files, in that folder
