@@ -6,7 +6,6 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from vfc import csvout
 from vfc.config import Config
 from vfc.control.factory import make_controller
 from vfc.plant.dynamics import Plant, PlantParams
@@ -58,7 +57,9 @@ class SimResult:
 
     def write_csv(self, path: Path) -> None:
         """Write all rows at once, each value "%.10g" (vfc/csvout.py: a compiled loop, the same bytes)."""
-        csvout.write_csv(path, self.columns, self.rows)
+        from vfc.csvout import write_csv
+
+        write_csv(path, self.columns, self.rows)
 
 
 def simulate(cfg: Config, duration: float | None = None, model: Config | None = None) -> SimResult:
