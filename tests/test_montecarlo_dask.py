@@ -1,6 +1,6 @@
 """`vfc montecarlo` on a real local Dask cluster of worker processes (127.0.0.1): the workers share the
-cores with numba (cores // workers numba threads each, one BLAS thread), see this process's numba cache
-and JIT switches, and fly the same vehicles to the same results as one process."""
+cores (cores // workers Dask threads each, one numba and BLAS thread a task), see this process's numba
+cache and JIT switches, load what another worker compiled, and fly the same results as one process."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from dask.distributed import Client
 from vfc import config
 from vfc.cli import main
 from vfc.montecarlo import VarySpec, run, sample
-from vfc.montecarlo.cluster import local_cluster, numba_threads, usable_cores, worker_env, worker_settings
+from vfc.montecarlo.cluster import local_cluster, usable_cores, worker_env, worker_settings, worker_threads
 
 ROOT = Path(__file__).resolve().parents[1]
 CONS = ROOT / "configs" / "consistent.toml"
@@ -25,31 +25,34 @@ cloudpickle.register_pickle_by_value(sys.modules[__name__])  # the workers run t
 def test_threads_per_worker_never_oversubscribe_the_cores():
     for cores in range(1, 17):
         for workers in range(1, 20):
-            t = numba_threads(workers, cores)
+            t = worker_threads(workers, cores)
             assert t >= 1 and (workers * t <= cores or t == 1)
             assert workers * (t + 1) > cores  # and no core left idle that a thread more could use
-    env = worker_env(3, {"NUMBA_CACHE_DIR": "/c", "VFC_JIT": "0", "HOME": "/h"})
-    assert env == {"NUMBA_NUM_THREADS": "3", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
+    env = worker_env({"NUMBA_CACHE_DIR": "/c", "VFC_JIT": "0", "HOME": "/h", "NUMBA_NUM_THREADS": "7"})
+    assert env == {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
                    "OPENBLAS_NUM_THREADS": "1", "NUMBA_CACHE_DIR": "/c", "VFC_JIT": "0"}  # fmt: skip
 
 
 def test_local_cluster_workers_see_their_threads_and_the_numba_cache(tmp_path, monkeypatch):
+    """Two worker processes, cores // 2 Dask threads each, one numba thread a task (this process's
+    NUMBA_NUM_THREADS not inherited), this process's numba cache; the same results as one process."""
     cache = str(tmp_path / "numba-cache")
     monkeypatch.setenv("NUMBA_CACHE_DIR", cache)
-    monkeypatch.setenv("NUMBA_NUM_THREADS", "7")  # this process's own setting must not reach the workers
+    monkeypatch.setenv("NUMBA_NUM_THREADS", "7")
     cfg = config.with_value(config.load(CONS), "SCN_PULSE_T", 0.8)
     cfgs, _ = sample(cfg, [VarySpec.parse("VEH_MASS=rel:uniform:-0.2,0.2")], 4, 3)
     local = run(cfgs, 0.5, chunk=4)
-    want = numba_threads(2)
     with local_cluster(2) as cluster, Client(cluster) as client:
         seen = client.run(worker_settings)
         pids = client.run(lambda: __import__("os").getpid())
-        remote = run(cfgs, 0.5, chunk=2, client=client)
+        threads = [w["nthreads"] for w in client.scheduler_info()["workers"].values()]
+        remote = run(cfgs, 0.5, chunk=1, client=client)
     assert len(seen) == 2 and len(set(pids.values())) == 2  # two worker processes
-    assert want == max(1, usable_cores() // 2) and 2 * want <= max(2, usable_cores())
+    assert threads == [worker_threads(2)] * 2 == [max(1, usable_cores() // 2)] * 2
+    assert sum(threads) <= max(2, usable_cores())
     for s in seen.values():
-        assert s["NUMBA_NUM_THREADS"] == str(want) and s["numba.config.NUMBA_NUM_THREADS"] == want
-        assert s["numba.get_num_threads()"] == want
+        assert s["NUMBA_NUM_THREADS"] == "1" and s["numba.config.NUMBA_NUM_THREADS"] == 1
+        assert s["numba.get_num_threads()"] == 1
         assert s["OMP_NUM_THREADS"] == s["MKL_NUM_THREADS"] == s["OPENBLAS_NUM_THREADS"] == "1"
         assert s["NUMBA_CACHE_DIR"] == cache and s["numba.config.CACHE_DIR"] == cache
     for k in local:

@@ -177,7 +177,7 @@ def _montecarlo(args: argparse.Namespace) -> int:
         else:
             from vfc.montecarlo.cluster import local_cluster
 
-            cluster = local_cluster(args.local_cluster)  # numba threads: cores // workers each
+            cluster = local_cluster(args.local_cluster)  # cores // N threads each, one numba thread a task
             client = Client(cluster)
     t0 = time.perf_counter()
     try:
@@ -327,8 +327,8 @@ def build_parser() -> argparse.ArgumentParser:
     mc.add_argument("--scheduler", default=None, metavar="ADDRESS",
                     help="dask.distributed scheduler address, extra 'dask' (default: none, local)")
     mc.add_argument("--local-cluster", type=int, default=0, metavar="N",
-                    help="start a local Dask cluster of N worker processes, each with cores // N numba "
-                    "threads (default: 0, none)")
+                    help="start a local Dask cluster of N worker processes, cores // N threads each "
+                    "(default: 0, none)")
     mc.add_argument("--map", default=None, metavar="A,B",
                     help="two --vary names for the pass/fail map (default: the first two varied)")
     mc.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
