@@ -7,7 +7,8 @@ Parts (--part, default all), each printed with how it was measured:
   out; printed as a real-time factor (target >= 100).
 - montecarlo: `vfc montecarlo --n N --duration 10 --chunk ceil(N / K)` for each N of --mc-n and each
   --workers K of --mc-workers (a chunk a process), the whole command (plots included unless
-  --mc-no-plots) timed from spawn to exit, best of --repeat; vehicle-steps/s = N x (ticks of a 10 s
+  --mc-no-plots) timed from spawn to exit, best of --repeat, and once more on one core (`--workers 1`,
+  the process pinned to CPU 0 with NUMBA_NUM_THREADS=1); vehicle-steps/s = N x (ticks of a 10 s
   flight, t = 0 included) / wall (target >= 3M on both cores at N = 1000).
 - run: `vfc run` flying its scenario with default telemetry on both links (benchmarks/bench_run.py's
   run(): a raw UDP drain on each): CPU of one core at --speed 1 over a steady window (/proc/PID/stat)
@@ -45,11 +46,14 @@ sys.path.insert(0, str(ROOT))
 from vfc import config
 
 
-def _vfc(args: list[str], timeout: float) -> float:
-    """Wall seconds of one `python -m vfc ARGS` from spawn to exit; a failure ends the benchmark."""
+def _vfc(args: list[str], timeout: float, one_core: bool = False) -> float:
+    """Wall seconds of one `python -m vfc ARGS` from spawn to exit; a failure ends the benchmark.
+    one_core: the process pinned to CPU 0 (sched_setaffinity) with NUMBA_NUM_THREADS=1."""
+    env = run_env() | ({"NUMBA_NUM_THREADS": "1"} if one_core else {})
+    pin = (lambda: os.sched_setaffinity(0, {0})) if one_core else None
     t0 = time.perf_counter()
-    p = subprocess.run([sys.executable, "-m", "vfc", *args], cwd=ROOT, env=run_env(), capture_output=True,
-                       text=True, timeout=timeout)  # fmt: skip
+    p = subprocess.run([sys.executable, "-m", "vfc", *args], cwd=ROOT, env=env, capture_output=True,
+                       text=True, timeout=timeout, preexec_fn=pin)  # fmt: skip
     wall = time.perf_counter() - t0
     if p.returncode != 0:
         last = (p.stderr.strip().splitlines() or ["(no output)"])[-1]
@@ -85,18 +89,19 @@ def bench_montecarlo(
           f"{'plots included' if plots else '--no-plots'}), best of {repeat}:")  # fmt: skip
     with tempfile.TemporaryDirectory() as tmp:
         for n in sizes:
-            for k in workers:
+            for k, one in [(k, False) for k in workers] + [(1, True)]:
                 chunk = -(-n // k)  # one chunk a worker process
                 argv = ["montecarlo", "--config", cfg_path, "--n", str(n), "--duration", "10", "--out",
                         str(Path(tmp) / f"m{n}_{k}"), "--vary", "VEH_MASS=rel:uniform:-0.2,0.2",
                         "--workers", str(k), "--chunk", str(chunk)]  # fmt: skip
                 argv += [] if plots else ["--no-plots"]
-                wall = best_s(lambda argv=argv: _vfc(argv, 3600), repeat)
+                wall = best_s(lambda argv=argv, one=one: _vfc(argv, 3600, one), repeat)
                 us = wall / (n * ticks) * 1e6
-                target = "  (target >= 3,000,000 at N = 1000 on both cores)" if n == 1000 and k > 1 else ""
-                print(f"  N = {n:6d}, --workers {k} --chunk {chunk}: {wall:7.2f} s, {1e6 / us:12,.0f} "
-                      f"vehicle-steps/s ({us:.3f} us a vehicle-step = {us / ref_us:.3f} ref)"
-                      + target)  # fmt: skip
+                what = "one core (CPU 0 only, NUMBA_NUM_THREADS=1)" if one else "all cores"
+                target = "; target >= 3,000,000 on both cores" if n == 1000 and not one else ""
+                print(f"  N = {n:6d}, --workers {k} --chunk {chunk}, {what}: {wall:7.2f} s, "
+                      f"{1e6 / us:12,.0f} vehicle-steps/s ({us:.3f} us a vehicle-step = {us / ref_us:.3f} "
+                      f"ref{target})")  # fmt: skip
 
 
 def bench_run(cfg_path: str, seconds: float, ref_us: float) -> None:
