@@ -5,9 +5,10 @@
   machine (CPU model from /proc/cpuinfo, cores, cores this process may use, load average at start) and
   the pure-Python reference step timed now; returns that step's microseconds, so a benchmark can print
   its figures also as multiples of it, figures that compare across machines and interpreters.
-- `reference_step_us()`: that reference alone: one classic RK4 step (four derivative evaluations) of a
-  bare rigid body in plain Python floats (12 states: ENU position, velocity, ZYX Euler angles, body rates;
-  thrust along body z, gravity, constant body torques, Euler's equations), best of `repeat` runs.
+- `reference_step_us()`: that reference alone, timed: `reference_rk4_step(s, u, dt)`, one classic RK4
+  step (four derivative evaluations) of a bare rigid body in plain Python floats (12 states: ENU position,
+  velocity, ZYX Euler angles, body rates; u = thrust / m and body torques / J held, gravity, Euler's
+  equations), from REF_STATE under REF_U at 1 kHz, best of `repeat` runs of 20000 steps.
 - `machine_lines()`: the interpreter and machine lines of the header, as text.
 Usage, in a benchmark of this folder: `from _timing import header; ref_us = header("bench_x: ...")`.
 """
@@ -23,7 +24,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 State = tuple[float, ...]
-_MASS, _JX, _JY, _JZ, _G = 1.0, 0.01, 0.012, 0.02, 9.81  # kg, kg m^2, m/s^2: a small quadrotor
+_JX, _JY, _JZ, _G = 1.3e-4, 1.3e-4, 2.3e-4, 9.81  # kg m^2, m/s^2: a Crazyflie-sized body
 
 
 def best_s(fn: Callable[[], object], repeat: int) -> float:
@@ -46,39 +47,38 @@ def best_us(fn: Callable[[], object], n: int, repeat: int) -> float:
     return best_s(loop, repeat) / n * 1e6
 
 
-def _deriv(s: State, thrust: float, tx: float, ty: float, tz: float) -> State:
-    """d/dt of (x, y, z, vx, vy, vz, roll, pitch, yaw, p, q, r): a rigid body, thrust on body z."""
+def _deriv(s: State, u: tuple[float, float, float, float]) -> State:
+    """d/dt of (x, y, z, vx, vy, vz, roll, pitch, yaw, p, q, r): a rigid body, ENU, ZYX Euler angles,
+    u = (thrust / m, tau_x / J_x, tau_y / J_y, tau_z / J_z) held."""
     _, _, _, vx, vy, vz, ph, th, ps, p, q, r = s
     sph, cph, sth, cth = math.sin(ph), math.cos(ph), math.sin(th), math.cos(th)
     sps, cps = math.sin(ps), math.cos(ps)
-    a = thrust / _MASS
-    qr = q * sph + r * cph
+    a, qr = u[0], q * sph + r * cph
     return (
         vx, vy, vz,
         a * (cph * sth * cps + sph * sps), a * (cph * sth * sps - sph * cps), a * cph * cth - _G,
         p + qr * sth / cth, q * cph - r * sph, qr / cth,
-        ((_JY - _JZ) * q * r + tx) / _JX, ((_JZ - _JX) * p * r + ty) / _JY, ((_JX - _JY) * p * q + tz) / _JZ,
+        (_JY - _JZ) / _JX * q * r + u[1], (_JZ - _JX) / _JY * p * r + u[2], (_JX - _JY) / _JZ * p * q + u[3],
     )  # fmt: skip
 
 
-def reference_step(s: State, dt: float, thrust: float, tx: float, ty: float, tz: float) -> State:
-    """One classic RK4 step of the bare rigid body (plain Python: the reference of every benchmark)."""
-    k1 = _deriv(s, thrust, tx, ty, tz)
-    k2 = _deriv(tuple(a + 0.5 * dt * b for a, b in zip(s, k1)), thrust, tx, ty, tz)
-    k3 = _deriv(tuple(a + 0.5 * dt * b for a, b in zip(s, k2)), thrust, tx, ty, tz)
-    k4 = _deriv(tuple(a + dt * b for a, b in zip(s, k3)), thrust, tx, ty, tz)
+def reference_rk4_step(s: State, u: tuple[float, float, float, float], dt: float) -> State:
+    """One classic RK4 step of the bare rigid body (plain Python floats: every benchmark's reference)."""
+    k1 = _deriv(s, u)
+    k2 = _deriv(tuple(a + 0.5 * dt * b for a, b in zip(s, k1)), u)
+    k3 = _deriv(tuple(a + 0.5 * dt * b for a, b in zip(s, k2)), u)
+    k4 = _deriv(tuple(a + dt * b for a, b in zip(s, k3)), u)
     return tuple(a + dt / 6.0 * (b + 2.0 * c + 2.0 * d + e) for a, b, c, d, e in zip(s, k1, k2, k3, k4))
 
 
+REF_STATE: State = (0.0, 0.0, 1.0, 0.1, 0.0, 0.0, 0.05, -0.03, 0.2, 0.1, 0.2, 0.0)  # in flight, tilted
+REF_U = (9.9, 0.5, -0.3, 0.1)  # m/s^2, rad/s^2
+
+
 def reference_step_us(n: int = 20000, repeat: int = 5) -> float:
-    """Microseconds of one reference_step at 1 kHz near hover, n steps in a row, the best of `repeat`."""
-
-    def fly() -> None:
-        s: State = (0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.01, -0.02, 0.3, 0.0, 0.0, 0.0)
-        for _ in range(n):
-            s = reference_step(s, 1e-3, _MASS * _G * 1.001, 1e-5, -1e-5, 2e-6)
-
-    return best_s(fly, repeat) / n * 1e6
+    """Microseconds of one reference_rk4_step (1 kHz, from REF_STATE under REF_U), n calls in a row,
+    the best of `repeat`."""
+    return best_s(lambda: [reference_rk4_step(REF_STATE, REF_U, 1e-3) for _ in range(n)], repeat) / n * 1e6
 
 
 def _cpu_model() -> str:
