@@ -9,7 +9,7 @@ numba's threads at the machine's cores and at 1. Each vehicle has its own mass (
 From outside: `vfc montecarlo --n N --duration D --no-plots` as a new process (start-up, sampling,
 compiled-cache load, flight, metrics, runs.csv and summary.json included), vehicle-steps = N x (D / dt
 + 1) over its wall time; both cores, then NUMBA_NUM_THREADS=1. A pure-Python reference RK4 step
-(bench_sim.reference_rk4_step) is timed in the same run. The machine may be shared: compare ratios.
+(_timing.reference_rk4_step) is timed in the same run. The machine may be shared: compare ratios.
 """
 
 from __future__ import annotations
@@ -24,8 +24,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from _timing import best_s
-from bench_sim import reference_rk4_step
+from _timing import best_s, reference_rk4_step
 
 from vfc import config
 from vfc.batch import simulate_batch

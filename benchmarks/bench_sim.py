@@ -11,7 +11,7 @@ Measures, in one process and one run, best of --repeat (time.perf_counter):
 (4) the live drivers' calls: Plant.step and Cascade.update from Python (one compiled call each);
 (5) the whole `vfc sim --no-plots` command from outside (a new process each time), telemetry.csv
     included: the marginal cost, (time of a 22 s run - time of a 2 s run) / 20 s, as a real-time factor.
-The reference RK4 step is written here (benchmarks/_timing.py, shared, may gain one: this one stays).
+The reference RK4 step is benchmarks/_timing.py's (every benchmark's reference).
 The machine may be shared: compare the ratios of one run.
 """
 
@@ -27,7 +27,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from _timing import best_s  # benchmarks/_timing.py (this folder is on sys.path)
+from _timing import best_s, reference_rk4_step  # benchmarks/_timing.py (this folder is on sys.path)
 
 from vfc import config
 from vfc.control.cascade import Cascade, Gains
@@ -37,44 +37,6 @@ from vfc.scenario import Scenario
 from vfc.sim import load_vehicle, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def reference_rk4_step(s: list[float], u: tuple[float, float, float, float], dt: float) -> list[float]:
-    """One classic RK4 step of a bare rigid body in pure Python: s = [x, y, z, vx, vy, vz, phi, theta,
-    psi, p, q, r], u = (thrust/m, tau_x/J_x, tau_y/J_y, tau_z/J_z) held; J = diag(1.3, 1.3, 2.3)e-4."""
-    jx, jy, jz, g = 1.3e-4, 1.3e-4, 2.3e-4, 9.81
-
-    def f(v: list[float]) -> list[float]:
-        ph, th, ps, p, q, r = v[6], v[7], v[8], v[9], v[10], v[11]
-        sph, cph, sth, cth, sps, cps = (
-            math.sin(ph),
-            math.cos(ph),
-            math.sin(th),
-            math.cos(th),
-            math.sin(ps),
-            math.cos(ps),
-        )
-        a = q * sph + r * cph
-        return [
-            v[3],
-            v[4],
-            v[5],
-            u[0] * (cph * sth * cps + sph * sps),
-            u[0] * (cph * sth * sps - sph * cps),
-            u[0] * cph * cth - g,
-            p + a * sth / cth,
-            q * cph - r * sph,
-            a / cth,
-            (jy - jz) / jx * q * r + u[1],
-            (jz - jx) / jy * p * r + u[2],
-            (jx - jy) / jz * p * q + u[3],
-        ]
-
-    k1 = f(s)
-    k2 = f([a + 0.5 * dt * b for a, b in zip(s, k1)])
-    k3 = f([a + 0.5 * dt * b for a, b in zip(s, k2)])
-    k4 = f([a + dt * b for a, b in zip(s, k3)])
-    return [a + dt / 6.0 * (b + 2.0 * c + 2.0 * d + e) for a, b, c, d, e in zip(s, k1, k2, k3, k4)]
 
 
 def _vfc_sim_s(cfg_path: str, duration: float, repeat: int) -> float:

@@ -71,6 +71,30 @@ def test_wall_clock_loop_paces_ticks_and_counts_exactly_the_late_ones():
     assert "2 late, worst lateness 2.50 ms" in st.line()
 
 
+def test_wall_clock_with_a_lead_sleeps_once_a_burst_and_never_lets_sim_time_lead_by_more():
+    """vfc run's pacing (PACE_S): ticks of 0.1 ms at 1 kHz run in bursts, sleeping about once every
+    4 ms instead of every tick, simulated time never more than 4 ms ahead of wall time, none late."""
+    ft = FakeTime()
+    sleeps = []
+
+    def sleep(s: float) -> None:
+        sleeps.append(s)
+        ft.sleep(s)
+
+    clock = WallClock(1.0, sleep=sleep, now=lambda: ft.now, ahead_s=0.004)
+    lead = []
+
+    def tick() -> None:
+        lead.append(loop.k * 0.001 - ft.now)  # simulated time of this tick minus wall time
+        ft.now += 0.0001
+
+    loop = Loop(clock, 0.001, tick)
+    loop.run(1000)
+    assert loop.stats.late_ticks == 0 and max(lead) <= 0.004 + 1e-12
+    assert 180 <= len(sleeps) <= 260  # about one a burst of 4-5 ticks (per-tick pacing: 1000)
+    assert ft.now == pytest.approx(0.9951, abs=0.005)  # 1000 ticks take the wall's second, no less
+
+
 def test_stop_ends_the_loop():
     holder = {}
     loop = Loop(FastClock(), 0.001, lambda: None, [Task("stop", 25, lambda k: holder["loop"].stop())])

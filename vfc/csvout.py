@@ -136,8 +136,9 @@ def _kernel(n_rows: int) -> Callable | None:
     """The compiled _rows, or None (Python's "%" then): without numba, with the JIT switched off
     (VFC_JIT=0, NUMBA_DISABLE_JIT=1), or when loading numba (about 0.3 s) would cost more than it saves
     (numba not loaded yet by the flight core and fewer than _PAYS_ROWS rows)."""
-    off = os.environ.get("VFC_JIT", "1").strip() in ("0", "false", "no", "off")  # as the flight core reads it
-    if off or os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"):
+    from vfc.jit import enabled  # the flight core's switch
+
+    if not enabled() or os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"):
         return None
     if "numba" not in sys.modules and n_rows < _PAYS_ROWS:
         return None

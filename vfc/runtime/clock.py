@@ -1,7 +1,9 @@
 """Clocks: when may the tick of simulated time t run? One protocol, three pacings.
 
-- `WallClock(speed)`: deadline-paced; tick t runs at wall start + t / speed. A late tick runs at once and
-  the following ones catch up (never dropped), so simulated time does not drift from wall time for long.
+- `WallClock(speed, ahead_s)`: deadline-paced; tick t runs at wall start + t / speed, or up to ahead_s
+  of wall time before (`vfc run`: PACE_S, so ticks run in bursts of a few with one sleep a burst, not
+  a thousand sleeps a second). A late tick runs at once and the following ones catch up (never
+  dropped), so simulated time does not drift from wall time for long.
 - `FastClock`: never waits (`--speed max`).
 - `LockstepClock`: never waits either, but the loop only advances when its owner asks it to
   (`Loop.run_for`), so a test decides exactly how much simulated time passes between its messages.
@@ -13,6 +15,9 @@ import time
 from typing import Protocol
 
 RESYNC_S = 1.0  # more than this behind (a suspended process): re-anchor instead of racing to catch up
+# `vfc run`'s pacing: simulated time may lead wall time by up to this (the links are polled every 4 ms
+# of simulated time anyway: vfc.runtime.live.POLL_S); each wake-up then runs about this much.
+PACE_S = 0.004
 
 
 class Clock(Protocol):
@@ -30,10 +35,13 @@ class WallClock:
 
     paced = True
 
-    def __init__(self, speed: float = 1.0, sleep=time.sleep, now=time.perf_counter) -> None:
+    def __init__(
+        self, speed: float = 1.0, sleep=time.sleep, now=time.perf_counter, ahead_s: float = 0.0
+    ) -> None:
         if not speed > 0.0:
             raise ValueError(f"speed {speed}: must be positive")
         self.speed = speed
+        self.ahead_s = ahead_s  # wall seconds a tick may start before its deadline
         self._sleep = sleep
         self._now = now
         self._wall0 = 0.0
@@ -48,7 +56,8 @@ class WallClock:
         deadline = self._wall0 + (t_sim - self._sim0) / self.speed
         now = self._now()
         if now < deadline:
-            self._sleep(deadline - now)
+            if deadline - now > self.ahead_s:
+                self._sleep(deadline - now)
             return 0.0
         late = now - deadline
         if late > RESYNC_S:
@@ -79,4 +88,4 @@ def make_clock(speed: str | float) -> Clock:
         return FastClock()
     if speed == "lockstep":
         return LockstepClock()
-    return WallClock(float(speed))
+    return WallClock(float(speed), ahead_s=PACE_S)
