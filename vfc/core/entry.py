@@ -67,6 +67,49 @@ def control_tick(x, sp, c, g, dt: float) -> None:
         nftsm_tick(x, sp, c, g, dt)
 
 
+LIVE_BAD_COMMAND = 8  # live_tick's bit beside plant_step's: the command was not finite (last good flown)
+LIVE_POSITION, LIVE_ATTITUDE, LIVE_RATES = 0, 1, 2  # what live_tick's controller follows
+
+
+@jit
+def live_tick(x, nav, spf, j, what, asp, c, g, dt, lg, failed, tau, ta, kk, step) -> int:
+    """One base tick of a flying live vehicle in one call: the controller of g's kind toward the
+    navigator's setpoint nav (followed j ticks along its feed-forward, into the scratch spf), or toward
+    the attitude or rates of asp (what: LIVE_*); a non-finite command replaced by the last good one lg
+    (NaN never reaches the plant); failed motors (failed[i] != 0) at the lower torque bound; then,
+    when step, the plant's RK4 step. Returns plant_step's bits | LIVE_BAD_COMMAND."""
+    if what == LIVE_ATTITUDE:
+        attitude_tick(x, asp, c, g, dt)
+    elif what == LIVE_RATES:
+        rates_tick(x, asp, c, g, dt)
+    elif j != 0:
+        _follow(nav, spf, j * dt)
+        control_tick(x, spf, c, g, dt)
+    else:
+        control_tick(x, nav, c, g, dt)
+    t1, t2, t3, t4 = c[C_TAU], c[C_TAU + 1], c[C_TAU + 2], c[C_TAU + 3]
+    bad = 0
+    if math.isfinite(t1) and math.isfinite(t2) and math.isfinite(t3) and math.isfinite(t4):
+        lg[0], lg[1], lg[2], lg[3] = t1, t2, t3, t4
+    else:
+        bad = LIVE_BAD_COMMAND
+    lo = kk[K_TAU_B]
+    for i in range(4):
+        tau[i] = lo if failed[i] != 0.0 else lg[i]
+    if not step:
+        return bad
+    return plant_step(x, tau, ta, kk, dt) | bad
+
+
+@jit
+def attitude_tick(x, sp, c, g, dt: float) -> None:
+    """The attitude tick of the controller g names (G_KIND): toward SP_ROLL, SP_PITCH, SP_YAW, SP_THRUST."""
+    if g[G_KIND] == KIND_PID:
+        pid_attitude_tick(x, sp, c, g, dt)
+    else:
+        nftsm_attitude_tick(x, sp, c, g, dt)
+
+
 @jit
 def _follow(nav, out, tau_s: float) -> None:
     """Setpoint.ahead: the navigator's setpoint nav moved tau_s along its own velocity and acceleration."""
@@ -209,13 +252,16 @@ def warm(batch: bool = False) -> float:
     a = flight_arrays(1, 1)
     x, c, g, sp = a["xs"][0], a["cs"][0], a["gs"][0], a["sps"][0, 0]
     loop = (0, 0, 0, 0, 0.001, *(a[k] for k in ARGS))
+    four = tuple(a[n][0] for n in ("last", "tas", "last", "tas"))  # lg, failed, tau, ta: (4,) arrays
     calls = [
         (control_tick, (x, sp, c, g, 0.001)),
-        (nftsm_tick, (x, sp, c, g, 0.001)),  # the live vehicle's: each kind's ticks called directly
+        (nftsm_tick, (x, sp, c, g, 0.001)),  # each kind's ticks, called alone by the controllers
         (pid_tick, (x, sp, c, g, 0.001)),
         (nftsm_attitude_tick, (x, sp, c, g, 0.001)),
         (pid_attitude_tick, (x, sp, c, g, 0.001)),
         (rates_tick, (x, sp, c, g, 0.001)),
+        # the live vehicle's: (x, nav, spf, j, what, asp, c, g, dt, lg, failed, tau, ta, kk, step)
+        (live_tick, (x, sp, sp, 0, 0, sp, c, g, 0.001, *four, a["calm"][0], True)),
         (plant_step, (x, a["last"][0], a["tas"][0], a["calm"][0], 0.001)),
         (fly, loop),
     ]

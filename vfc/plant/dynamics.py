@@ -328,7 +328,11 @@ class Plant:
             return
         tau = self._tau
         tau[:] = tau_cmd
-        r = plant_step(self.xa, tau, self._ta, self.k, dt)
+        self.stepped(plant_step(self.xa, tau, self._ta, self.k, dt), dt)
+
+    def stepped(self, r: int, dt: float) -> None:
+        """The bookkeeping after a compiled plant_step of xa (here, or inside vfc.core.entry.live_tick)
+        returned the bits r: applied torques, time, ground contact, divergence, the state's tuple."""
         self.tau_applied = tuple(self._ta.tolist())  # type: ignore[assignment]
         if r & STEP_NONFINITE:
             self.nonfinite_commands += 1

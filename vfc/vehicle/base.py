@@ -27,6 +27,7 @@ from vfc.plant.dynamics import Plant
 
 if TYPE_CHECKING:
     from vfc import fence
+    from vfc.core.live import LiveCore
     from vfc.vehicle.disturbances import Pulse, Schedule
     from vfc.vehicle.flight_modes import FlightMode
     from vfc.vehicle.navigator import Phase
@@ -79,7 +80,7 @@ class VehicleBase:
     # Motor torques without the controller (idle, off), the last finite command, the steady wind.
     _idle_tau: tuple[float, float, float, float]
     _off_tau: tuple[float, float, float, float]
-    _last_good: tuple[float, float, float, float]
+    _core: LiveCore  # the compiled flying tick (vfc.core.live)
     _wind: Vec3
     # Failures and disturbances.
     _failed: list[bool]

@@ -22,6 +22,7 @@ from vfc.config import Config
 from vfc.control.factory import make_controller
 from vfc.control.reference import NAV_DIVIDER
 from vfc.control.setpoint import AttitudeSetpoint, RateSetpoint, Setpoint
+from vfc.core.live import LiveCore
 from vfc.flight_types import AttitudeTarget, Landed, MissionItem, Mode, Motors, OffboardTarget, Severity
 from vfc.plant.dynamics import Plant, PlantParams
 from vfc.plant.state import YAW, State, X, Y, Z
@@ -82,7 +83,7 @@ class Vehicle(Parameters, Modes, Navigator, Missions, Offboard, Manual, LandDete
         self._goal = (x[X], x[Y], x[Z])
         self._yaw_ref = x[YAW]
         self._goal_yaw = x[YAW]
-        self._last_good = (0.0, 0.0, 0.0, 0.0)
+        self._core = LiveCore()  # the compiled core's flying tick (vfc.core.live)
         self._failed = [False] * 4
         self.gps_failed = False  # GPS failure injected (MAV_CMD_INJECT_FAILURE, unit GPS)
         self._gps_off_t = 0.0
@@ -132,32 +133,15 @@ class Vehicle(Parameters, Modes, Navigator, Missions, Offboard, Manual, LandDete
         if k % NAV_DIVIDER == 0:
             self._navigate(k * dt, NAV_DIVIDER * dt)
         m = self.motors
-        if m is Motors.FLY:
-            att = self.att_sp
-            if isinstance(att, RateSetpoint):  # body rates and thrust (offboard): the rate law
-                tau = self.ctrl.update_rates(self.plant.x, att, dt)
-            elif att is not None:  # a mode that asks an attitude and thrust (no position loop)
-                tau = self.ctrl.update_attitude(self.plant.x, att, dt)
-            else:
-                sp = self.sp
-                j = k % NAV_DIVIDER  # ticks since the navigator set sp: follow it along its feed-forward
-                if j and sp.moving:
-                    sp = sp.ahead(j * dt)
-                tau = self.ctrl.update(self.plant.x, sp, dt)
-            t1, t2, t3, t4 = tau
-            if t1 - t1 == 0.0 and t2 - t2 == 0.0 and t3 - t3 == 0.0 and t4 - t4 == 0.0:  # all finite
-                self._last_good = tau
-            else:
-                tau = self._last_good  # NaN never reaches the plant
-                self.nonfinite_ticks += 1
-        elif m is Motors.IDLE:
-            tau = self._idle_tau
+        if m is Motors.FLY:  # one compiled call: control, NaN gate, failed motors, the plant's step
+            if self._core.fly(self.plant, self.ctrl, self.sp, self.att_sp, k % NAV_DIVIDER, dt):
+                self.nonfinite_ticks += 1  # NaN never reaches the plant: the last good command flew
         else:
-            tau = self._off_tau
-        if self._any_failed:
-            lo = self.plant.params.tau_b
-            tau = tuple(lo if f else v for v, f in zip(tau, self._failed))  # type: ignore[assignment]
-        self.plant.step(tau, dt)
+            tau = self._idle_tau if m is Motors.IDLE else self._off_tau
+            if self._any_failed:
+                lo = self.plant.params.tau_b
+                tau = tuple(lo if f else v for v, f in zip(tau, self._failed))  # type: ignore[assignment]
+            self.plant.step(tau, dt)
         self.k = k + 1
 
     def run_ticks(self, n: int) -> None:

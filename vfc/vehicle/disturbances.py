@@ -124,6 +124,7 @@ class Disturbances(VehicleBase):
             if motor in (0, i + 1):
                 self._failed[i] = failed
         self._any_failed = any(self._failed)
+        self._core.set_failed(self._failed)
         self._status = None
         self._notice(
             Severity.WARNING, f"Failure injected: motor {motor or 'all'} {'off' if failed else 'ok'}"
