@@ -103,11 +103,7 @@ class CompiledController:
     def update(self, x, sp: Setpoint, dt: float) -> Torques:
         """One tick at state x toward sp; the commanded motor torques (before saturation)."""
         if sp is not self._sp_of:
-            s = self._sp
-            s[L.SP_POS : L.SP_POS + 3] = sp.pos_enu_m
-            s[L.SP_VEL : L.SP_VEL + 3] = sp.vel_enu_mps
-            s[L.SP_ACC : L.SP_ACC + 3] = sp.acc_enu_mps2
-            s[L.SP_YAW] = sp.yaw_rad
+            L.pack_setpoint(self._sp, sp)
             self._sp_of = sp
         xa = self._x
         xa[:] = x
@@ -117,8 +113,7 @@ class CompiledController:
     def update_attitude(self, x, att: AttitudeSetpoint, dt: float) -> Torques:
         """One tick toward an attitude and collective thrust, the position loop skipped."""
         a = self._asp
-        a[L.SP_ROLL], a[L.SP_PITCH], a[L.SP_YAW] = att.euler_rad
-        a[L.SP_THRUST] = att.thrust_n
+        L.pack_inner(a, att)
         xa = self._x
         xa[:] = x
         self._att_tick(xa, a, self.c, self.g, dt)
@@ -127,8 +122,7 @@ class CompiledController:
     def update_rates(self, x, rsp: RateSetpoint, dt: float) -> Torques:
         """One tick of the body-rate law (vfc.control.rate) toward body rates and a collective thrust."""
         a = self._asp
-        a[L.SP_RATE : L.SP_RATE + 3] = rsp.rate_body_rads
-        a[L.SP_THRUST] = rsp.thrust_n
+        L.pack_inner(a, rsp)
         xa = self._x
         xa[:] = x
         self._rate_tick(xa, a, self.c, self.g, dt)

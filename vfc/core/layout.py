@@ -113,6 +113,25 @@ SP_POS, SP_VEL, SP_ACC, SP_YAW = 0, 3, 6, 9  # P_d (3), P_d' (3), P_d'' (3), psi
 SP_ROLL, SP_PITCH, SP_THRUST, SP_RATE = 10, 11, 12, 13  # rad, rad, N, rad/s (3)
 SP_SIZE = 16
 
+def pack_setpoint(s: np.ndarray, sp: Any) -> None:
+    """A vfc.control.setpoint.Setpoint into setpoint vector s (SP_POS, SP_VEL, SP_ACC, SP_YAW)."""
+    s[SP_POS : SP_POS + 3] = sp.pos_enu_m
+    s[SP_VEL : SP_VEL + 3] = sp.vel_enu_mps
+    s[SP_ACC : SP_ACC + 3] = sp.acc_enu_mps2
+    s[SP_YAW] = sp.yaw_rad
+
+
+def pack_inner(s: np.ndarray, att: Any) -> None:
+    """An AttitudeSetpoint (SP_ROLL, SP_PITCH, SP_YAW) or a RateSetpoint (SP_RATE), and its thrust
+    (SP_THRUST), into setpoint vector s."""
+    rates = getattr(att, "rate_body_rads", None)
+    if rates is not None:
+        s[SP_RATE : SP_RATE + 3] = rates
+    else:
+        s[SP_ROLL], s[SP_PITCH], s[SP_YAW] = att.euler_rad
+    s[SP_THRUST] = att.thrust_n
+
+
 # ---- controller state vector ------------------------------------------------------------------------
 # Shared by both controllers (the rotor-speed loop, handed over on a swap) and their outputs:
 C_WF = 0  # filtered w_d, rad/s (4)

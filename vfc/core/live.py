@@ -48,23 +48,13 @@ class LiveCore:
         if att is None:
             what = LIVE_POSITION
             if sp is not self._sp:
-                n = self.nav
-                n[L.SP_POS : L.SP_POS + 3] = sp.pos_enu_m
-                n[L.SP_VEL : L.SP_VEL + 3] = sp.vel_enu_mps
-                n[L.SP_ACC : L.SP_ACC + 3] = sp.acc_enu_mps2
-                n[L.SP_YAW] = sp.yaw_rad
+                L.pack_setpoint(self.nav, sp)
                 self._sp, self._moving = sp, sp.moving
             if not self._moving:
                 j = 0
         else:
-            a = self.asp
-            if isinstance(att, RateSetpoint):
-                what = LIVE_RATES
-                a[L.SP_RATE : L.SP_RATE + 3] = att.rate_body_rads
-            else:
-                what = LIVE_ATTITUDE
-                a[L.SP_ROLL], a[L.SP_PITCH], a[L.SP_YAW] = att.euler_rad
-            a[L.SP_THRUST] = att.thrust_n
+            what = LIVE_RATES if isinstance(att, RateSetpoint) else LIVE_ATTITUDE
+            L.pack_inner(self.asp, att)
         step = plant.lost_at is None
         r = live_tick(
             plant.xa, self.nav, self.spf, j, what, self.asp, ctrl.c, ctrl.g, dt, self.last_good,
