@@ -8,7 +8,8 @@ Measures, in one process and one run, best of --repeat (time.perf_counter):
 (3) a pure-Python reference: one RK4 step of a bare rigid body (12 states: position, velocity, ZYX Euler
     angles, body rates; thrust and torques held), floats only, the same integrator the plant uses,
     so the compiled tick's cost compares across machines and interpreters (ratio printed);
-(4) the live drivers' calls: Plant.step and Cascade.update from Python (one compiled call each);
+(4) the live drivers' calls: Plant.step and Cascade.update from Python (one compiled call each), and
+    the live vehicle's one call a flying tick, vfc.core.live.LiveCore.fly (setting plant.x included);
 (5) the whole `vfc sim --no-plots` command from outside (a new process each time), telemetry.csv
     included: the marginal cost, (time of a 22 s run - time of a 2 s run) / 20 s, as a real-time factor.
 The reference RK4 step is benchmarks/_timing.py's (every benchmark's reference).
@@ -32,6 +33,7 @@ from _timing import best_s, reference_rk4_step  # benchmarks/_timing.py (this fo
 from vfc import config
 from vfc.control.cascade import Cascade, Gains
 from vfc.core.entry import ARGS, flight_arrays, fly, warm
+from vfc.core.live import LiveCore
 from vfc.plant.dynamics import Plant, PlantParams
 from vfc.scenario import Scenario
 from vfc.sim import load_vehicle, simulate
@@ -109,6 +111,14 @@ def main() -> None:
 
     plant_us = best_s(run_plant, args.repeat) / n * 1e6
     ctrl_us = best_s(lambda: [ctrl.update(x, sp, dt) for _ in range(n)], args.repeat) / n * 1e6
+    core = LiveCore()
+
+    def run_live() -> None:
+        for _ in range(n):
+            plant.x = x
+            core.fly(plant, ctrl, sp, None, 0, dt)
+
+    live_us = best_s(run_live, args.repeat) / n * 1e6
 
     short, long_ = 2.0, 22.0
     t_short = _vfc_sim_s(args.config, short, args.repeat)
@@ -133,7 +143,10 @@ def main() -> None:
         f"pure-Python reference: {ref_us:.1f} us per RK4 step of a bare rigid body "
         f"({ref_us / tick_us:.1f}x the compiled tick)"
     )
-    print(f"live drivers         : Plant.step {plant_us:.2f} us, Cascade.update {ctrl_us:.2f} us per call")
+    print(
+        f"live drivers         : Plant.step {plant_us:.2f} us, Cascade.update {ctrl_us:.2f} us per call; "
+        f"the vehicle's one call a flying tick (LiveCore.fly: both and the NaN gate) {live_us:.2f} us"
+    )
     print(
         f"vfc sim --no-plots   : {t_short:.2f} s for {short:g} s, {t_long:.2f} s for {long_:g} s: marginal "
         f"{marginal * 1e3:.1f} ms per simulated s, real-time factor {1 / marginal:.0f}"
