@@ -15,9 +15,10 @@ import time
 from typing import Protocol
 
 RESYNC_S = 1.0  # more than this behind (a suspended process): re-anchor instead of racing to catch up
-# `vfc run`'s pacing: simulated time may lead wall time by up to this (the links are polled every 4 ms
-# of simulated time anyway: vfc.runtime.live.POLL_S); each wake-up then runs about this much.
-PACE_S = 0.004
+# `vfc run`'s pacing: simulated time may lead wall time by up to this; each wake-up then runs about this
+# much (ten ticks, two or three link polls of vfc.runtime.live.POLL_S). A wake-up costs more than a tick
+# here: per-tick sleeps took 5.3 % of a core, 4 ms bursts 3.0-3.5 %, 10 ms bursts 2.0 % (docs/performance.md).
+PACE_S = 0.01
 
 
 class Clock(Protocol):
