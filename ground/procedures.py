@@ -88,13 +88,21 @@ def hold_offboard(v: Vehicle, origin: tuple[float, float, float], yaw: float, ra
     v.start_offboard(Setpoint(origin, None, None, yaw), rate_hz)
 
 
+ARRIVED_M = 0.02  # a trajectory is flown when the vehicle is this close to its last point
+ARRIVED_MPS = 0.05  # and this slow
+ARRIVE_WAIT_S = 5.0  # vehicle seconds after the end (and settle_s) it may take, at the most
+
+
 def fly(
     v: Vehicle, traj: tj.Trajectory, rate_hz: float, progress: Progress, settle_s: float = 1.0,
     at: Callable[[float], None] | None = None, started: Callable[[float, float], None] | None = None,
 ) -> tuple[float, float]:  # fmt: skip
     """Fly traj in OFFBOARD from now; returns (t0, t1) in vehicle time: the start (as the vehicle dates
-    it, SYSTEM_TIME) and the end of the trajectory. `at(t)` is called every poll with t from t0;
-    `started(sent, t0)` once, with our newest vehicle time when the first setpoint went out."""
+    it, SYSTEM_TIME) and the end of the trajectory. It returns settle_s after the end once the vehicle
+    is at the trajectory's last point (within ARRIVED_M, slower than ARRIVED_MPS), or ARRIVE_WAIT_S
+    later at the most (what follows, a landing or Hold, then starts there). `at(t)` is called every
+    poll with t from t0; `started(sent, t0)` once, with our newest vehicle time when the first
+    setpoint went out."""
     v.check_offboard()
     sent = v.vtime_s or 0.0
     v.stream(lambda _t: traj.sample(0.0), rate_hz)  # the first setpoint goes out now
@@ -104,16 +112,26 @@ def fly(
     v.stream(lambda vt: traj.sample(vt - t0), rate_hz)
     t1 = t0 + traj.duration_s
     end = t1 + settle_s
+    last = traj.sample(traj.duration_s).pos_enu_m
 
     def step() -> bool:
         v.check_offboard()
+        now = v.vtime_s or 0.0
         t = (v.vtime_s or t0) - t0
         if at is not None:
             at(t)
         progress.update(status(v, f"{traj.name} {min(t, traj.duration_s):5.1f}/{traj.duration_s:.1f} s"))
-        return (v.vtime_s or 0.0) >= end
+        if now < end:
+            return False
+        p = v.pose()
+        there = (
+            p is not None
+            and math.dist(p.pos_enu_m, last) < ARRIVED_M
+            and math.hypot(*p.vel_enu_mps) < ARRIVED_MPS
+        )
+        return there or now >= end + ARRIVE_WAIT_S
 
-    v.wait(step, end - t0 + 5.0, f"flying {traj.name}")
+    v.wait(step, end - t0 + ARRIVE_WAIT_S + 5.0, f"flying {traj.name}")
     return t0, t1
 
 
