@@ -286,10 +286,10 @@ class Plant:
         warm()
         self.params = params
         self.xa = np.array(state.to_vector(), dtype=float)  # the state the compiled step advances
-        self._x: tuple[float, ...] = tuple(self.xa.tolist())
+        self._x: tuple[float, ...] | None = None  # xa as a tuple, made when asked after a step
         self._ta = np.zeros(4)
         self._tau = np.zeros(4)
-        self.tau_applied: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+        self._tau_applied: tuple[float, float, float, float] | None = (0.0, 0.0, 0.0, 0.0)
         self.on_ground = False
         self.t = 0.0  # simulated time of the state, s
         self.lost_at: float | None = None  # time the integration diverged (vehicle lost), s
@@ -299,13 +299,32 @@ class Plant:
 
     @property
     def x(self) -> tuple[float, ...]:
-        """The state as Python floats, indexed by vfc.plant.state (a copy of xa after each step)."""
-        return self._x
+        """The state as Python floats, indexed by vfc.plant.state (a copy of xa, made on the first ask
+        after a step: a 1 kHz tick nobody reads allocates nothing for it)."""
+        x = self._x
+        if x is None:
+            x = self._x = tuple(self.xa.tolist())
+        return x
+
+    @property
+    def tau_applied(self) -> tuple[float, float, float, float]:
+        """The motor torques the last step applied (after saturation), N m."""
+        t = self._tau_applied
+        if t is None:
+            t = self._tau_applied = tuple(self._ta.tolist())  # type: ignore[assignment]
+        return t  # type: ignore[return-value]
 
     @x.setter
     def x(self, x) -> None:
         self.xa[:] = x
-        self._x = tuple(self.xa.tolist())
+        self._x = None
+
+    def take_over(self, old: Plant) -> None:
+        """Continue where old (same state, other parameters) was: its time, ground contact, divergence and
+        the torques it applied last (a parameter change rebuilds the plant mid-flight)."""
+        self.t, self.on_ground, self.lost_at = old.t, old.on_ground, old.lost_at
+        self._ta[:] = old._ta
+        self._tau_applied = None
 
     def set_disturbance(self, d: Disturbance) -> None:
         """Hold a disturbance constant from the next step on (zero-order hold); non-finite is refused."""
@@ -333,7 +352,7 @@ class Plant:
     def stepped(self, r: int, dt: float) -> None:
         """The bookkeeping after a compiled plant_step of xa (here, or inside vfc.core.entry.live_tick)
         returned the bits r: applied torques, time, ground contact, divergence, the state's tuple."""
-        self.tau_applied = tuple(self._ta.tolist())  # type: ignore[assignment]
+        self._tau_applied = None
         if r & STEP_NONFINITE:
             self.nonfinite_commands += 1
         if r & STEP_LOST:
@@ -341,4 +360,4 @@ class Plant:
             return
         self.t += dt
         self.on_ground = bool(r & STEP_ON_GROUND)
-        self._x = tuple(self.xa.tolist())
+        self._x = None

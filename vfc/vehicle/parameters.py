@@ -36,7 +36,7 @@ class Parameters(VehicleBase):
         sections = {p.section for p in changed}
         if sections & PLANT_SECTIONS:
             plant = Plant(PlantParams.from_config(cfg), self.plant.state())
-            plant.t, plant.on_ground, plant.lost_at = self.plant.t, self.plant.on_ground, self.plant.lost_at
+            plant.take_over(self.plant)
             self.plant = plant
             self._set_plant_constants()
             self._schedule.next_k = self.k  # re-apply the disturbance (wind may have changed)
