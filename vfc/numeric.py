@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
 
 _TWO_PI = 2.0 * math.pi
 
@@ -15,9 +14,4 @@ def wrap_pi(a: float) -> float:
 
 def finite(*values: float) -> bool:
     """True when every value is a finite number (the gate before a number acts on anything)."""
-    return all(math.isfinite(v) for v in values)
-
-
-def all_finite(values: Iterable[float]) -> bool:
-    """finite() of an iterable."""
     return all(math.isfinite(v) for v in values)

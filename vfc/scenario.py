@@ -49,8 +49,6 @@ class Scenario:
             s.shape,
         )
 
-    def disturbance_at(self, t: float) -> Disturbance:
-        return self.pulse if self.pulse_start_s <= t < self.pulse_end_s else self.calm
 
 
 # The live vehicle's land detector (vfc.vehicle.land_detector takes them from here) starts a vehicle at or
@@ -66,7 +64,8 @@ class ShapedStep:
     (vfc.control.reference.approach) once a navigator tick, NAV_DIVIDER base ticks of dt; the
     horizontal reference waits at the vehicle until it is airborne (from the ground: past AIRBORNE_Z_M).
     `nav` gives the navigator's setpoint; the position law follows it every base tick along its
-    feed-forward (Setpoint.ahead). The same arithmetic as Vehicle._offboard_shaped, value for value."""
+    feed-forward (vfc.core.entry._follow). The same arithmetic as Vehicle._offboard_shaped, value for
+    value."""
 
     __slots__ = ("airborne", "dtn", "goal", "lim", "off", "off_a", "off_v", "ref", "yaw")
 

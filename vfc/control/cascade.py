@@ -79,10 +79,6 @@ class Gains:
     clip: bool  # allocate_clip instead of allocate (torque priority) (gap 8)
     rate: RateGains  # the body-rate law of update_rates (vfc.control.rate; not the paper's)
 
-    def filter_gain(self, dt: float) -> float:
-        """The omega_d filter's discrete gain for this dt (precomputed for the configured tick)."""
-        return self.rotor_k if dt == self.dt else 1.0 - math.exp(-dt / self.rotor_tau)
-
     def packed(self):
         """The gains vector nftsm_tick reads (vfc.core.layout)."""
         header = (

@@ -16,18 +16,6 @@ class Setpoint:
     vel_enu_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)  # P_d', m/s
     acc_enu_mps2: tuple[float, float, float] = (0.0, 0.0, 0.0)  # P_d'', m/s^2
 
-    def ahead(self, tau_s: float) -> Setpoint:
-        """This setpoint tau_s later along its own velocity and acceleration (the navigator sets one every
-        few base ticks; the position law, every tick, follows it without a staircase)."""
-        (x, y, z), (vx, vy, vz), (ax, ay, az) = self.pos_enu_m, self.vel_enu_mps, self.acc_enu_mps2
-        h = 0.5 * tau_s
-        return Setpoint(
-            (x + (vx + h * ax) * tau_s, y + (vy + h * ay) * tau_s, z + (vz + h * az) * tau_s),
-            self.yaw_rad,
-            (vx + ax * tau_s, vy + ay * tau_s, vz + az * tau_s),
-            self.acc_enu_mps2,
-        )
-
     @property
     def moving(self) -> bool:
         """True when it has any velocity or acceleration feed-forward."""

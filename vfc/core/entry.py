@@ -112,7 +112,7 @@ def attitude_tick(x, sp, c, g, dt: float) -> None:
 
 @jit
 def _follow(nav, out, tau_s: float) -> None:
-    """Setpoint.ahead: the navigator's setpoint nav moved tau_s along its own velocity and acceleration."""
+    """The navigator's setpoint nav moved tau_s along its own velocity and acceleration."""
     h = 0.5 * tau_s
     for a in range(3):
         p, v, acc = nav[SP_POS + a], nav[SP_VEL + a], nav[SP_ACC + a]

@@ -178,14 +178,6 @@ def kernel(vx, vy, vz, ph, th, ps, pr, qr, rr, w1, w2, w3, w4, u1, u2, u3, u4, k
     )
 
 
-def derivative(
-    p: PlantParams, x: tuple[float, ...], tau: tuple[float, ...], d: Disturbance = NO_DISTURBANCE
-) -> tuple[float, ...]:
-    """x' of the full 16-entry state for applied torques tau (a convenience over `kernel`)."""
-    u = tuple((t + di) / p.jr for t, di in zip(tau, d.rotor_torque_nm))
-    return (x[3], x[4], x[5], *kernel(*x[3:16], *u, plant_constants(p, d)))
-
-
 @jit
 def rk4(x, t1: float, t2: float, t3: float, t4: float, k, dt: float):
     """Classic fixed-step RK4 over the 16 states, stages unrolled into scalars (no temporaries); t_i
@@ -336,10 +328,6 @@ class Plant:
 
     def state(self) -> State:
         return State.from_vector(self.x)
-
-    def set_state(self, state: State) -> None:
-        self.x = state.to_vector()
-        self.lost_at = None
 
     def step(self, tau_cmd: tuple[float, ...] | list[float], dt: float) -> None:
         """Advance dt seconds with the commanded motor torques held, saturated by sat(.) (paper)."""
