@@ -62,7 +62,7 @@ def child_counts(cfg_path: str) -> dict:
     import math
 
     from vfc import config
-    from vfc.core.entry import ARGS, control_tick, flight_arrays, fly
+    from vfc.core.entry import ARGS, FLY_ROWS, control_tick, flight_arrays, fly
     from vfc.plant.dynamics import plant_step
     from vfc.sim import load_vehicle
 
@@ -70,7 +70,7 @@ def child_counts(cfg_path: str) -> dict:
     dt = cfg.sim.dt
     a = flight_arrays(1, 1600)
     load_vehicle(a, 0, cfg)
-    fly(0, 1500, 0, 10**9, dt, *(a[k] for k in ARGS))  # in flight, off the ground
+    fly(0, 1500, 0, 10**9, dt, FLY_ROWS, *(a[k] for k in ARGS))  # in flight, off the ground
     x, c, g, sp, ta, k = a["xs"][0], a["cs"][0], a["gs"][0], a["sps"][0, 0], a["tas"][0], a["calm"][0]
     calls = dict.fromkeys(LIBM, 0)
     for name in LIBM:
@@ -144,7 +144,7 @@ def main() -> None:
     counts = json.loads(r.stdout)
 
     from vfc import config
-    from vfc.core.entry import ARGS, flight_arrays, fly, warm
+    from vfc.core.entry import ARGS, FLY_ROWS, flight_arrays, fly, warm
     from vfc.sim import load_vehicle
 
     warm()
@@ -155,7 +155,7 @@ def main() -> None:
         a = flight_arrays(1, steps + 1)
         load_vehicle(a, 0, cfg)
         t0 = time.perf_counter()
-        fly(0, steps + 1, 0, steps, dt, *(a[k] for k in ARGS))
+        fly(0, steps + 1, 0, steps, dt, FLY_ROWS, *(a[k] for k in ARGS))
         best = min(best, time.perf_counter() - t0)
     tick_us = best / (steps + 1) * 1e6
     libm = {n: counts["plant"]["libm"][n] + counts["controller"]["libm"][n] for n in LIBM}

@@ -32,7 +32,7 @@ from _timing import best_s, reference_rk4_step  # benchmarks/_timing.py (this fo
 
 from vfc import config
 from vfc.control.cascade import Cascade, Gains
-from vfc.core.entry import ARGS, flight_arrays, fly, warm
+from vfc.core.entry import ARGS, FLY_ROWS, flight_arrays, fly, warm
 from vfc.core.live import LiveCore
 from vfc.plant.dynamics import Plant, PlantParams
 from vfc.scenario import Scenario
@@ -80,7 +80,7 @@ def main() -> None:
         a = flight_arrays(1, steps + 1)
         load_vehicle(a, 0, cfg)
         t0 = time.perf_counter()
-        fly(0, steps + 1, 0, steps, dt, *(a[k] for k in ARGS))
+        fly(0, steps + 1, 0, steps, dt, FLY_ROWS, *(a[k] for k in ARGS))
         times.append(time.perf_counter() - t0)
 
     times: list[float] = []
@@ -126,9 +126,7 @@ def main() -> None:
     marginal = (t_long - t_short) / (long_ - short)
 
     tick_us = loop_s / (steps + 1) * 1e6
-    print(
-        f"interpreter {sys.executable} (Python {platform.python_version()})"
-    )
+    print(f"interpreter {sys.executable} (Python {platform.python_version()})")
     print(
         f"machine {platform.machine()} {platform.processor() or ''}, {os.cpu_count()} cpus; "
         f"load average {os.getloadavg()[0]:.2f} (shared machine: compare ratios)"

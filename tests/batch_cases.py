@@ -118,10 +118,9 @@ def test_shaped_pid_batch_equals_sequential():
         assert arrival_dict(batch.metrics, i) == arrival_metrics(cols, r.lost_at_s), f"vehicle {i}"
 
 
-@pytest.mark.parametrize("chunk", [None, 1, 3, 64])
-def test_accumulator_agrees_on_synthetic_series(chunk):
-    """Edge cases of the definitions: never settles, never leaves the band, step 0, pulse after the end;
-    rows applied one by one, in chunks (the default, 3, 64: across the pulse times) the same."""
+def test_accumulator_agrees_on_synthetic_series():
+    """Edge cases of the definitions: never settles, never leaves the band, step 0, pulse after the end,
+    a flip; rows scored one by one by the compiled scorer the batch's flight loop calls."""
     rng = np.random.default_rng(3)
     n_rows, dt = 400, 0.01
     t = [k * dt for k in range(n_rows)]
@@ -142,7 +141,7 @@ def test_accumulator_agrees_on_synthetic_series(chunk):
     app = np.clip(cmd, tau_b, tau_h)
     tilt = np.zeros((n_rows, 2, len(cases)))
     tilt[300:, 1, 5] = 2.0  # vehicle 5 flips at row 300: control lost
-    acc = MetricsAccumulator(target, pulse, np.full(len(cases), tau_h), np.full(len(cases), tau_b), chunk)
+    acc = MetricsAccumulator(target, pulse, np.full(len(cases), tau_h), np.full(len(cases), tau_b))
     for k in range(n_rows):
         acc.add(t[k], ys[k], cmd[k], app[k], tilt[k])
     res = acc.finish()

@@ -226,7 +226,7 @@ def test_paper_with_unbounded_torque_flies_but_its_gains_overshoot_in_the_plane(
 def test_a_non_finite_command_is_replaced_before_the_plant(consistent_cfg):
     """The compiled flight loop's gate: a tick whose command is not finite (here: a NaN setpoint for
     that tick, the controller's state put back afterwards) hands the plant the last good command."""
-    from vfc.core.entry import ARGS, flight_arrays, fly
+    from vfc.core.entry import ARGS, FLY_ROWS, flight_arrays, fly
     from vfc.core.layout import ROW_EULER_D, ROW_TAU_CMD, S_BAD, S_LOST_AT, SP_POS
     from vfc.sim import load_vehicle
 
@@ -240,10 +240,10 @@ def test_a_non_finite_command_is_replaced_before_the_plant(consistent_cfg):
         if k in bad_ticks:
             good_sp, good_c = nav.copy(), a["cs"].copy()
             nav[SP_POS] = bad_ticks[k]
-            fly(k, k + 1, 0, steps, dt, *args)
+            fly(k, k + 1, 0, steps, dt, FLY_ROWS, *args)
             nav[:], a["cs"][:] = good_sp, good_c
         else:
-            fly(k, k + 1, 0, steps, dt, *args)
+            fly(k, k + 1, 0, steps, dt, FLY_ROWS, *args)
     rows = a["out"][0, :, :ROW_EULER_D]  # (the telemetry columns)
     cmd = rows[:, ROW_TAU_CMD : ROW_TAU_CMD + 4]  # the command handed to the plant
     assert a["st"][0, S_BAD] == len(bad_ticks)

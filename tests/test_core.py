@@ -158,15 +158,17 @@ def test_the_first_compile_is_said_once_and_the_next_run_loads_the_cache(tmp_pat
 
 def test_the_compiled_tick_allocates_nothing():
     """numba's runtime counts its allocations (NUMBA_NRT_STATS=1): a flight loop call of 2000 ticks
-    makes exactly as many as one of 10 (the call boundary's array wrappers), none a tick."""
+    makes exactly as many as one of 10 (the call boundary's array wrappers), none a tick, rows and
+    scores both kept."""
     cfg = str(ROOT / "configs" / "consistent.toml")
     code = (
         "from numba.core.runtime import rtsys; from vfc import config; "
-        "from vfc.core.entry import ARGS, flight_arrays, fly, warm; from vfc.sim import load_vehicle; "
+        "from vfc.core.entry import ARGS, FLY_ROWS, FLY_SCORE, flight_arrays, fly, warm; "
+        "from vfc.sim import load_vehicle; w = FLY_ROWS | FLY_SCORE; "
         f"warm(); a = flight_arrays(1, 2021); load_vehicle(a, 0, config.load({cfg!r})); "
-        "args = [a[k] for k in ARGS]; fly(0, 1, 0, 2020, 0.001, *args); d = []\n"
+        "args = [a[k] for k in ARGS]; fly(0, 1, 0, 2020, 0.001, w, *args); d = []\n"
         "for k0, k1 in ((1, 11), (11, 2011)):\n"
-        "    s0 = rtsys.get_allocation_stats(); fly(k0, k1, 0, 2020, 0.001, *args)\n"
+        "    s0 = rtsys.get_allocation_stats(); fly(k0, k1, 0, 2020, 0.001, w, *args)\n"
         "    s1 = rtsys.get_allocation_stats(); d.append((s1.alloc - s0.alloc, s1.mi_alloc - s0.mi_alloc))\n"
         "print(d)"
     )

@@ -125,9 +125,7 @@ def test_arrival_needs_the_hold_and_the_batch_accumulator_agrees():
     before the caller adds the divergence: the accumulator knows no plant)."""
     cases = list(_cases().values())
     n = len(cases)
-    acc = MetricsAccumulator(
-        np.array([[*TARGET, 0.0]] * n).T, np.full(n, 1e6), np.full(n, 0.1), np.zeros(n), chunk=7
-    )
+    acc = MetricsAccumulator(np.array([[*TARGET, 0.0]] * n).T, np.full(n, 1e6), np.full(n, 0.1), np.zeros(n))
     for k, t in enumerate(T):
         y = np.array([[c[0][0]["x"][k], c[0][0]["y"][k], c[0][0]["z"][k], 0.0] for c in cases]).T
         tilt = np.array([[c[0][0]["roll"][k], c[0][0]["pitch"][k]] for c in cases]).T

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from vfc.config import Config
-from vfc.core.entry import flight_arrays, fly, warm
+from vfc.core.entry import FLY_ROWS, flight_arrays, fly, warm
 from vfc.core.layout import ROW_EULER_D, S_BAD, S_LOST_AT, SP_ACC, SP_POS, SP_VEL, SP_YAW
 from vfc.plant.state import Z
 from vfc.scenario import NAV_DIVIDER, ShapedStep
@@ -165,11 +165,13 @@ def fly_shaped(
     r0: int = 0,
     k_end: int | None = None,
     k_start: int = 0,
+    what: int = FLY_ROWS,
 ) -> None:
     """Ticks [k_start, k_end) (default all steps + 1) of the vehicles of a by `loop` (fly or
     fly_parallel); while a shaped vehicle's navigator still moves (not settled), in stretches of
     NAV_DIVIDER ticks with its setpoint set here at each navigator tick from the state reached; else
-    in stretches of `block` ticks (default: all at once). Rows go to out[:, k - r0]."""
+    in stretches of `block` ticks (default: all at once). Rows go to out[:, k - r0] (what: FLY_ROWS),
+    scores to ms (FLY_SCORE), or both."""
     from vfc.core.entry import ARGS
 
     args = tuple(a[k] for k in ARGS)
@@ -189,5 +191,5 @@ def fly_shaped(
             stop = min(end, k + NAV_DIVIDER - k % NAV_DIVIDER)
         else:
             stop = end if block is None else min(end, k + block)
-        loop(k, stop, r0, steps, dt, *args)
+        loop(k, stop, r0, steps, dt, what, *args)
         k = stop

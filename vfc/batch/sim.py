@@ -1,10 +1,11 @@
 """N offline flights at once: vfc.sim.simulate for a batch of configs on the same compiled loop, the
-vehicles spread over numba's threads (vfc.core.entry.fly_parallel), metrics accumulated on the way.
+vehicles spread over numba's threads (vfc.core.entry.fly_parallel), each row scored for Table 3 as it is
+flown (vfc.core.scoring).
 
 Each vehicle has its own gains, plant constants and scenario in the flight arrays; the loop flies a
-block of ticks of every vehicle, then the block's rows go to the metrics accumulator and, when asked,
-to a recorded history. SCN_SHAPE vehicles get their navigator setpoint between the blocks as vfc.sim
-gives it (vfc.sim.fly_shaped).
+block of ticks of every vehicle (the progress callback is called between blocks) and, when asked, the
+block's rows go to a recorded history. SCN_SHAPE vehicles get their navigator setpoint between the
+blocks as vfc.sim gives it (vfc.sim.fly_shaped).
 """
 
 from __future__ import annotations
@@ -15,28 +16,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vfc.batch.metrics import MetricsAccumulator
+import vfc.batch.metrics as metrics
 from vfc.config import Config
-from vfc.core.entry import flight_arrays, fly, fly_parallel, gather_rows, warm
-from vfc.core.layout import ROW_EULER, ROW_POS, ROW_TAU, ROW_TAU_CMD, S_BAD, S_LOST_AT
+from vfc.core.entry import FLY_ROWS, FLY_SCORE, flight_arrays, fly, fly_parallel, warm
+from vfc.core.layout import S_BAD, S_LOST_AT
 from vfc.jit import enabled
 from vfc.scenario import ShapedStep
 from vfc.sim import COLUMNS, fly_shaped, load_vehicle
 
-BLOCK = 64  # ticks a loop call flies before its rows go to the metrics (a multiple of NAV_DIVIDER)
+BLOCK = 64  # ticks a loop call flies when the rows are recorded (a multiple of NAV_DIVIDER)
+SCORE_BLOCK = 512  # ticks a loop call flies when only scored (between calls: setpoints, progress)
 CHUNK = 8  # vehicles numba's threads take at a time (dynamic: a thread held up by other load gets fewer)
-# The row columns the metrics read, in this order: x, y, z, yaw; roll, pitch; tau_cmd 1-4; tau 1-4.
-_METRIC_COLS = np.array(
-    [
-        ROW_POS,
-        ROW_POS + 1,
-        ROW_POS + 2,
-        ROW_EULER + 2,
-        ROW_EULER,
-        ROW_EULER + 1,
-        *range(ROW_TAU_CMD, ROW_TAU + 4),
-    ]
-)
 
 
 @dataclass(frozen=True, slots=True)
@@ -103,32 +93,25 @@ def simulate_batch(
     parallel = threading.current_thread() is threading.main_thread()
     warm(batch=parallel)
     loop = fly_parallel if parallel else fly
-    a = flight_arrays(n, BLOCK)
+    block = BLOCK if record else SCORE_BLOCK
+    a = flight_arrays(n, block if record else 1)
     for i, c in enumerate(cfgs):
         load_vehicle(a, i, c, None if models is None else models[i])
     shapers = [ShapedStep.from_config(c) if c.scenario.shape else None for c in cfgs]
-    target = a["goal"].T.copy()  # (4, N): x_d, y_d, z_d, yaw_d
     tau_b = np.array([c.scenario.tau_b for c in cfgs])
     tau_h = np.array([c.scenario.tau_h for c in cfgs])
-    acc = MetricsAccumulator(target, a["t_on"].copy(), tau_h, tau_b, pulse_end_s=a["t_off"].copy())
+    metrics.start(a["ms"], a["goal"].T, a["t_on"], tau_h, tau_b)
     history = np.empty((steps + 1, len(COLUMNS), n)) if record else None
-    rows = np.empty((BLOCK, len(_METRIC_COLS), n))  # the block's metric columns tick by tick, (cols, N)
-    for k0 in range(0, steps + 1, BLOCK):
-        k1 = min(steps + 1, k0 + BLOCK)
+    what = FLY_SCORE | (FLY_ROWS if record else 0)
+    for k0 in range(0, steps + 1, block):
+        k1 = min(steps + 1, k0 + block)
         with _chunks(parallel):
-            fly_shaped(a, shapers, steps, dt, loop, r0=k0, k_end=k1, k_start=k0)
-        if parallel and enabled():
-            gather_rows(a["out"], k1 - k0, _METRIC_COLS, rows)
-        else:  # (numpy's copy: no numba threads off the main thread, none at all under VFC_JIT=0)
-            np.copyto(rows[: k1 - k0], a["out"][:, : k1 - k0][:, :, _METRIC_COLS].transpose(1, 2, 0))
+            fly_shaped(a, shapers, steps, dt, loop, r0=k0, k_end=k1, k_start=k0, what=what)
         if history is not None:
             history[k0:k1] = a["out"][:, : k1 - k0, : len(COLUMNS)].transpose(1, 2, 0)
-        for r in range(k1 - k0):
-            m = rows[r]
-            acc.add((k0 + r) * dt, m[0:4], m[6:10], m[10:14], m[4:6])
         if progress is not None:
             progress(k1 - 1, steps)
-    res = acc.finish()
+    res = metrics.finish(a["ms"], np.arange(steps + 1) * dt, a["t_off"])
     lost_at = a["st"][:, S_LOST_AT].copy()
     res["survived"] &= np.isnan(lost_at)  # (arrival_metrics' diverged_at_s)
     res["arrived"] &= res["survived"]

@@ -5,7 +5,8 @@ them once per process.
 A flight loop call flies ticks [k0, k1) of each vehicle, tick by tick as vfc.sim.simulate defines the
 scenario: the pulse switches the held plant constants, the controller runs on the state at t, a
 non-finite command is replaced by the vehicle's last good one, the plant steps (not after the last
-row), and the row (layout ROW_*) is written at out[i, k - r0] (each vehicle's rows contiguous).
+row), and the row (layout ROW_*) is written at out[i, k - r0] (each vehicle's rows contiguous), scored
+for Table 3 into ms[i] (vfc.core.scoring: the batch keeps no rows), or both.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from vfc.core.layout import (
     K_TAU_B,
     K_TAU_H,
     KIND_PID,
+    M_SIZE,
     ROW_EULER,
     ROW_EULER_D,
     ROW_GOAL,
@@ -50,6 +52,7 @@ from vfc.core.layout import (
     STEP_LOST,
     STEP_ON_GROUND,
 )
+from vfc.core.scoring import score_row
 from vfc.jit import jit, prange
 from vfc.jit import warm as _warm
 from vfc.plant.dynamics import plant_step
@@ -122,26 +125,35 @@ def _follow(nav, out, tau_s: float) -> None:
     out[SP_YAW] = nav[SP_YAW]
 
 
+FLY_ROWS, FLY_SCORE = 1, 2  # what a flight loop keeps of each tick: its telemetry row, its Table 3 score
+
+
 @jit
 def fly_vehicle(
-    i, k0, k1, r0, steps, dt, xs, cs, gs, calm, pulse, t_on, t_off, sps, goal, last, tas, st, out
+    i, k0, k1, r0, steps, dt, what, xs, cs, gs, calm, pulse, t_on, t_off, sps, goal, last, tas, st, ms, out
 ):
     """Ticks [k0, k1) of vehicle i (see the module docstring); sps[i, 0] is its navigator setpoint,
-    sps[i, 1] the scratch the per-tick follow writes."""
-    x, c, g, ta, lg, s = xs[i], cs[i], gs[i], tas[i], last[i], st[i]
+    sps[i, 1] the scratch the per-tick follow writes; `what` (FLY_* bits): write each tick's row to
+    out[i, k - r0], score it into ms[i] (vfc.core.scoring), or both."""
+    x, c, g, ta, lg, s, m = xs[i], cs[i], gs[i], tas[i], last[i], st[i], ms[i]
     nav, spf = sps[i, 0], sps[i, 1]
+    kc, kp, on, off = calm[i], pulse[i], t_on[i], t_off[i]
+    rows, score = (what & FLY_ROWS) != 0, (what & FLY_SCORE) != 0
     moving = False
     for a in range(3):
         if nav[SP_VEL + a] != 0.0 or nav[SP_ACC + a] != 0.0:
             moving = True
     for k in range(k0, k1):
         t = k * dt
-        kk = pulse[i] if t_on[i] <= t < t_off[i] else calm[i]
+        kk = kp if on <= t < off else kc
         j = k % NAV_DIVIDER
         sp = nav
         if moving and j != 0:
             _follow(nav, spf, j * dt)
             sp = spf
+        # (the row's values from the state at t, before the step)
+        px, py, pz, roll, pitch, yaw = x[X], x[X + 1], x[X + 2], x[ROLL], x[ROLL + 1], x[ROLL + 2]
+        w1, w2, w3, w4 = x[W1], x[W1 + 1], x[W1 + 2], x[W1 + 3]
         control_tick(x, sp, c, g, dt)
         t1, t2, t3, t4 = c[C_TAU], c[C_TAU + 1], c[C_TAU + 2], c[C_TAU + 3]
         if math.isfinite(t1) and math.isfinite(t2) and math.isfinite(t3) and math.isfinite(t4):
@@ -149,17 +161,6 @@ def fly_vehicle(
         else:  # NaN never reaches the plant
             t1, t2, t3, t4 = lg[0], lg[1], lg[2], lg[3]
             s[S_BAD] += 1.0
-        row = out[i, k - r0]
-        row[ROW_T] = t
-        for a in range(3):
-            row[ROW_POS + a] = x[X + a]
-            row[ROW_EULER + a] = x[ROLL + a]
-            row[ROW_GOAL + a] = goal[i, a]
-            row[ROW_EULER_D + a] = c[C_EULER_D + a]
-        row[ROW_YAW_D] = goal[i, 3]
-        for a in range(4):
-            row[ROW_W + a] = x[W1 + a]
-        row[ROW_TAU_CMD], row[ROW_TAU_CMD + 1], row[ROW_TAU_CMD + 2], row[ROW_TAU_CMD + 3] = t1, t2, t3, t4
         if k < steps:
             if s[S_LOST_AT] != s[S_LOST_AT]:  # (a lost plant stays frozen, its applied torques too)
                 r = plant_step(x, lg, ta, kk, dt)  # (lg: the torques just commanded, or held)
@@ -168,44 +169,51 @@ def fly_vehicle(
                 else:
                     s[S_T] += dt
                     s[S_ON_GROUND] = 1.0 if r & STEP_ON_GROUND else 0.0
-            for a in range(4):
-                row[ROW_TAU + a] = ta[a]
-        else:
+            a1, a2, a3, a4 = ta[0], ta[1], ta[2], ta[3]
+        else:  # (the last row: what the plant would apply)
             lo, hi = kk[K_TAU_B], kk[K_TAU_H]
-            row[ROW_TAU] = min(max(t1, lo), hi)
-            row[ROW_TAU + 1] = min(max(t2, lo), hi)
-            row[ROW_TAU + 2] = min(max(t3, lo), hi)
-            row[ROW_TAU + 3] = min(max(t4, lo), hi)
+            a1, a2 = min(max(t1, lo), hi), min(max(t2, lo), hi)
+            a3, a4 = min(max(t3, lo), hi), min(max(t4, lo), hi)
+        if score:
+            score_row(m, t, px, py, pz, yaw, roll, pitch, t1, t2, t3, t4, a1, a2, a3, a4)
+        if rows:
+            row = out[i, k - r0]
+            row[ROW_T] = t
+            row[ROW_POS], row[ROW_POS + 1], row[ROW_POS + 2] = px, py, pz
+            row[ROW_EULER], row[ROW_EULER + 1], row[ROW_EULER + 2] = roll, pitch, yaw
+            for a in range(3):
+                row[ROW_GOAL + a] = goal[i, a]
+                row[ROW_EULER_D + a] = c[C_EULER_D + a]
+            row[ROW_YAW_D] = goal[i, 3]
+            row[ROW_W], row[ROW_W + 1], row[ROW_W + 2], row[ROW_W + 3] = w1, w2, w3, w4
+            for a, v in enumerate((t1, t2, t3, t4)):
+                row[ROW_TAU_CMD + a] = v
+            for a, v in enumerate((a1, a2, a3, a4)):
+                row[ROW_TAU + a] = v
 
 
 @jit
-def fly(k0, k1, r0, steps, dt, xs, cs, gs, calm, pulse, t_on, t_off, sps, goal, last, tas, st, out) -> None:
+def fly(
+    k0, k1, r0, steps, dt, what, xs, cs, gs, calm, pulse, t_on, t_off, sps, goal, last, tas, st, ms, out
+) -> None:
     """Every vehicle of the arrays, one after the other (vfc sim: one vehicle)."""
     for i in range(xs.shape[0]):
         fly_vehicle(
-            i, k0, k1, r0, steps, dt, xs, cs, gs, calm, pulse, t_on, t_off, sps, goal, last, tas, st, out
-        )
+            i, k0, k1, r0, steps, dt, what, xs, cs, gs, calm, pulse, t_on, t_off, sps, goal, last, tas, st,
+            ms, out,
+        )  # fmt: skip
 
 
 @jit(parallel=True)
 def fly_parallel(
-    k0, k1, r0, steps, dt, xs, cs, gs, calm, pulse, t_on, t_off, sps, goal, last, tas, st, out
+    k0, k1, r0, steps, dt, what, xs, cs, gs, calm, pulse, t_on, t_off, sps, goal, last, tas, st, ms, out
 ) -> None:
     """Every vehicle of the arrays, spread over numba's threads (prange): the batch."""
     for i in prange(xs.shape[0]):
         fly_vehicle(
-            i, k0, k1, r0, steps, dt, xs, cs, gs, calm, pulse, t_on, t_off, sps, goal, last, tas, st, out
-        )
-
-
-@jit(parallel=True)
-def gather_rows(out, rows: int, cols, dst) -> None:
-    """dst[r, j, i] = out[i, r, cols[j]] for the first `rows` rows: the columns the batch's metrics
-    read, tick by tick across the vehicles (numba's threads split the vehicles)."""
-    for i in prange(out.shape[0]):
-        for r in range(rows):
-            for j in range(cols.shape[0]):
-                dst[r, j, i] = out[i, r, cols[j]]
+            i, k0, k1, r0, steps, dt, what, xs, cs, gs, calm, pulse, t_on, t_off, sps, goal, last, tas, st,
+            ms, out,
+        )  # fmt: skip
 
 
 def flight_arrays(n: int, rows: int) -> dict[str, np.ndarray]:
@@ -223,6 +231,7 @@ def flight_arrays(n: int, rows: int) -> dict[str, np.ndarray]:
         "last": np.zeros((n, 4)),
         "tas": np.zeros((n, 4)),
         "st": np.zeros((n, S_SIZE)),
+        "ms": np.zeros((n, M_SIZE)),  # Table 3 scoring (vfc.batch.metrics.start sets it up)
         "out": np.zeros((n, rows, ROW_SIZE)),  # vehicles x rows x columns
     }
 
@@ -236,22 +245,28 @@ def _refresh() -> None:
 
     names = ("nftsm", "position", "attitude", "allocation", "rotor", "filters", "rate", "cascade", "pid")
     modules = [sys.modules[f"vfc.control.{n}"] for n in names]
-    modules += [sys.modules["vfc.plant.dynamics"], sys.modules[__name__]]
+    modules += [sys.modules["vfc.plant.dynamics"], sys.modules["vfc.core.scoring"], sys.modules[__name__]]
     jit_module.refresh_cache(modules, [layout.__file__, jit_module.__file__])
 
 
-ARGS = ("xs", "cs", "gs", "calm", "pulse", "t_on", "t_off", "sps", "goal", "last", "tas", "st", "out")
+ARGS = ("xs", "cs", "gs", "calm", "pulse", "t_on", "t_off", "sps", "goal", "last", "tas", "st", "ms", "out")
+
+
+_WARMED: set[bool] = set()  # the `batch` values warm was done for in this process
 
 
 def warm(batch: bool = False) -> float:
     """Compile (or load from numba's cache) the core's entry points once per process: the controller
     tick, the plant step, the serial flight loop, and with batch=True the parallel one too. A cache
-    compiled with another vfc/core/layout.py is forgotten first (vfc.jit.refresh_cache)."""
+    compiled with another vfc/core/layout.py is forgotten first (vfc.jit.refresh_cache). Called again,
+    it returns at once (every controller and plant made calls it)."""
+    if batch in _WARMED or True in _WARMED:
+        return 0.0
     if not getattr(fly, "signatures", True):  # (compiled, and nothing loaded yet in this process)
         _refresh()
     a = flight_arrays(1, 1)
     x, c, g, sp = a["xs"][0], a["cs"][0], a["gs"][0], a["sps"][0, 0]
-    loop = (0, 0, 0, 0, 0.001, *(a[k] for k in ARGS))
+    loop = (0, 0, 0, 0, 0.001, FLY_ROWS, *(a[k] for k in ARGS))
     four = tuple(a[n][0] for n in ("last", "tas", "last", "tas"))  # lg, failed, tau, ta: (4,) arrays
     calls = [
         (control_tick, (x, sp, c, g, 0.001)),
@@ -266,6 +281,7 @@ def warm(batch: bool = False) -> float:
         (fly, loop),
     ]
     if batch:
-        cols = np.zeros(1, dtype=np.int64)
-        calls += [(fly_parallel, loop), (gather_rows, (a["out"], 0, cols, np.zeros((1, 1, 1))))]
-    return _warm(calls)
+        calls.append((fly_parallel, loop))
+    took = _warm(calls)
+    _WARMED.add(batch)
+    return took

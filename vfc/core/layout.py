@@ -13,6 +13,8 @@ from typing import Any
 
 import numpy as np
 
+_NAMES: dict[type, tuple[str, ...]] = {}  # a dataclass's field names, in order
+
 
 def flat(obj: Any) -> list[float]:
     """The values of a frozen dataclass (or tuple, or number) in field order, as floats."""
@@ -20,7 +22,10 @@ def flat(obj: Any) -> list[float]:
         return [float(obj)]
     if isinstance(obj, tuple):
         return [v for item in obj for v in flat(item)]
-    return [v for f in dataclasses.fields(obj) for v in flat(getattr(obj, f.name))]
+    names = _NAMES.get(type(obj))
+    if names is None:
+        names = _NAMES[type(obj)] = tuple(f.name for f in dataclasses.fields(obj))
+    return [v for name in names for v in flat(getattr(obj, name))]
 
 
 class Packed:
@@ -113,6 +118,7 @@ SP_POS, SP_VEL, SP_ACC, SP_YAW = 0, 3, 6, 9  # P_d (3), P_d' (3), P_d'' (3), psi
 SP_ROLL, SP_PITCH, SP_THRUST, SP_RATE = 10, 11, 12, 13  # rad, rad, N, rad/s (3)
 SP_SIZE = 16
 
+
 def pack_setpoint(s: np.ndarray, sp: Any) -> None:
     """A vfc.control.setpoint.Setpoint into setpoint vector s (SP_POS, SP_VEL, SP_ACC, SP_YAW)."""
     s[SP_POS : SP_POS + 3] = sp.pos_enu_m
@@ -174,3 +180,16 @@ ROW_EULER_D = 23
 ROW_SIZE = 26
 # ---- a vehicle's goal (the scenario's setpoint the rows report) ----------------------------------------
 GOAL_SIZE = 4  # x_d, y_d, z_d (m), yaw_d (rad)
+# ---- a vehicle's Table 3 scoring state (vfc.core.scoring: vfc.metrics' definitions, row by row) --------
+M_TARGET, M_PULSE, M_TAU_H, M_TAU_B = 0, 4, 5, 6  # set before the flight: x_d, y_d, z_d, yaw_d; s; N m; N m
+M_ROWS = 7  # rows scored
+M_STEP, M_BAND, M_SIGN = 8, 12, 16  # target - first row, 2 % of |step|, its sign (4 each)
+M_LOST_LIMIT = 20  # (start-to-setpoint distance + LOST_DISTANCE_M)^2, m^2
+M_PRE = 21  # rows before the pulse
+M_LAST_PRE1, M_LAST_POST1 = 22, 26  # last row outside the band before / after the pulse, + 1 (0: none) (4)
+M_OVER = 30  # largest (y - target) sign before the pulse (4)
+M_LAST_FAR1 = 34  # last row farther than ARRIVE_M from the target, + 1 (0: none)
+M_MIN_COS, M_LOST_AT = 35, 36  # min cos(roll) cos(pitch); first row's time control was lost, s (NaN: never)
+M_SAT, M_SAT_LAST = 37, 38  # rows with a command outside [tau_b, tau_h]; the newest row's 0/1
+M_PEAK_CMD, M_MIN_CMD, M_PEAK_APP, M_MIN_APP = 39, 40, 41, 42  # torque extremes over the rotors, N m
+M_SIZE = 43
