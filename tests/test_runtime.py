@@ -95,6 +95,26 @@ def test_wall_clock_with_a_lead_sleeps_once_a_burst_and_never_lets_sim_time_lead
     assert ft.now == pytest.approx(0.9951, abs=0.005)  # 1000 ticks take the wall's second, no less
 
 
+@pytest.mark.parametrize("wake_s, late", [(0.0, True), (0.003, False)])
+def test_a_sleep_that_ends_early_absorbs_late_wake_ups(wake_s, late):
+    """vfc run's clock (PACE_S 10 ms, WAKE_S 3 ms): every wake-up comes 2.5 ms after the time asked (a
+    loaded machine). Waking at the deadline, the first tick of each burst starts 2.5 ms late; waking
+    3 ms before it, none is late and simulated time still leads wall time by at most PACE_S."""
+    ft = FakeTime()
+    clock = WallClock(1.0, sleep=lambda s: ft.sleep(s + 0.0025), now=lambda: ft.now, ahead_s=0.01,
+                      wake_s=wake_s)  # fmt: skip
+    lead = []
+
+    def tick() -> None:
+        lead.append(loop.k * 0.001 - ft.now)
+        ft.now += 0.0001
+
+    loop = Loop(clock, 0.001, tick)
+    loop.run(2000)
+    assert (loop.stats.late_ticks > 100) == late and (loop.stats.late_ticks == 0) != late
+    assert max(lead) <= 0.01 + 1e-12
+
+
 def test_stop_ends_the_loop():
     holder = {}
     loop = Loop(FastClock(), 0.001, lambda: None, [Task("stop", 25, lambda k: holder["loop"].stop())])
