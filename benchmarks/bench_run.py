@@ -5,7 +5,8 @@ How it measures (one run, figures printed with their targets):
   on the GCS link (target < 1.5 s);
 - CPU at --speed 1, 1 kHz, default telemetry on both default links (GCS and API), each drained by a
   raw UDP listener: the process's user+system CPU time (from /proc/PID/stat) over a steady window after
-  start-up, as a share of one core (target <= 3 %, issue 14; it was <= 15 %);
+  start-up, as a share of one core (target <= 3 %, issue 14; it was <= 15 %), over --cpu-runs runs
+  (each figure and their median: the same run scatters by about +-30 % in this VM);
 - worst tick lateness and late ticks (started more than one tick late): from vfc run's exit statistics;
 - real-time factor at --speed max with the same telemetry: from vfc run's exit statistics (target >= 100,
   issue 14; it was >= 20).
@@ -14,7 +15,7 @@ printed for a disarmed vehicle idling on the ground, for comparison. The header 
 the machine and the pure-Python reference step (benchmarks/_timing.py); benchmarks/bench_cli.py reuses
 run() for its `vfc run` part.
 
-Usage: python benchmarks/bench_run.py [--config configs/consistent.toml] [--seconds 20]
+Usage: python benchmarks/bench_run.py [--config configs/consistent.toml] [--seconds 20] [--cpu-runs 3]
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ import argparse
 import os
 import re
 import socket
+import statistics
 import subprocess
 import sys
 import threading
@@ -158,10 +160,16 @@ def run(
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", default=str(ROOT / "configs" / "consistent.toml"))
-    ap.add_argument("--seconds", type=float, default=20.0, help="simulated seconds per run")
+    ap.add_argument("--seconds", type=float, default=20.0, help="simulated seconds per run (default: 20)")
+    ap.add_argument(
+        "--cpu-runs", type=int, default=3, help="--speed 1 runs flying for the CPU figure (default: 3)"
+    )
     args = ap.parse_args()
     header(f"vfc run benchmark ({args.config}, 1 kHz base tick, default telemetry on GCS + API links)")
-    rt = run(args.config, "1", args.seconds, sample=True)
+    rts = [run(args.config, "1", args.seconds, sample=True) for _ in range(max(1, args.cpu_runs))]
+    rt = rts[0]
+    shares = [r["cpu_share"] for r in rts]
+    median = statistics.median(shares)
     fast = run(args.config, "max", args.seconds, sample=False)
     bare = run(args.config, "max", args.seconds, sample=False, links=False)
     idle = run(args.config, "1", args.seconds, sample=True, flying=False)
@@ -169,15 +177,16 @@ def main() -> int:
     print("  flying the config's scenario (--scenario: armed, OFFBOARD on its setpoint, pulse at 5 s),")
     print("  so all three control loops run every tick:")
     print(f"  start to first HEARTBEAT:   {hb:.3f} s   (target < 1.5 s; ratio {hb / 1.5:.2f})")
+    each = ", ".join(f"{r['cpu_share'] * 100:.1f}" for r in rts)
     print(
-        f"  CPU at --speed 1:           {rt['cpu_share'] * 100:.1f} % of one core"
-        f" over {rt['cpu_window_s']:.1f} s"
-        f"   (target <= 3 %; ratio {rt['cpu_share'] / 0.03:.2f})"
+        f"  CPU at --speed 1:           median {median * 100:.1f} % of one core over {len(rts)} runs"
+        f" ({each} %, {rt['cpu_window_s']:.1f} s windows)   (target <= 3 %; ratio {median / 0.03:.2f})"
     )
+    late, ticks = sum(r["late"] for r in rts), sum(r["ticks"] for r in rts)
     print(
-        f"  lateness at --speed 1:      worst {rt['worst_ms']:.2f} ms,"
-        f" {rt['late']} late ticks of {rt['ticks']}"
-        f" ({rt['late'] / rt['ticks'] * 100:.2f} %), real-time factor {rt['rtf']:.3f}"
+        f"  lateness at --speed 1:      worst {max(r['worst_ms'] for r in rts):.2f} ms,"
+        f" {late} late ticks of {ticks}"
+        f" ({late / ticks * 100:.3f} %), real-time factor {rt['rtf']:.3f}"
     )
     print(
         f"  real-time factor, max:      {fast['rtf']:.1f}   (target >= 100; ratio {fast['rtf'] / 100:.2f}); "
