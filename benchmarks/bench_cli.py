@@ -29,6 +29,7 @@ Usage: python benchmarks/bench_cli.py [--part all|sim|montecarlo|run|swarm] [--r
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import re
 import signal
@@ -179,6 +180,30 @@ def bench_swarm(cfg_path: str, count: int, seconds: float) -> None:
     print(f"  quiet baseline, one `vfc run` disarmed alone for {seconds:g} s: {base['late']} late of "
           f"{base['ticks']} ({base['late'] / max(base['ticks'], 1) * 100:.3f} %, whole life), "
           f"CPU {base['cpu_share'] * 100:.2f} % of one core")  # fmt: skip
+    if len(marks) == count == len(ends):
+        # The baseline sees 20x fewer ticks: its rate is known only to within its counting error, so the
+        # swarm's rate is set against the baseline's one-sided 95 % upper bound (Poisson).
+        bound = poisson_upper(base["late"]) / max(base["ticks"], 1)
+        rate = steady_late / max(steady_ticks, 1)
+        verdict = "met" if rate <= bound else "NOT met"
+        print(f"  no late ticks beyond the quiet baseline: swarm {rate * 100:.4f} % against the baseline's "
+              f"95 % upper bound {bound * 100:.4f} %: {verdict}")  # fmt: skip
+
+
+def poisson_upper(x: int, confidence: float = 0.95) -> float:
+    """The one-sided upper confidence bound of a Poisson mean after x events (3.0 for none)."""
+    def cdf(lam: float) -> float:
+        term = total = math.exp(-lam)
+        for i in range(1, x + 1):
+            term *= lam / i
+            total += term
+        return total
+
+    lo, hi = float(x), float(x) + 10.0 * math.sqrt(x + 1) + 10.0
+    for _ in range(100):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if cdf(mid) > 1.0 - confidence else (lo, mid)
+    return hi
 
 
 def _opened(g) -> bool:
