@@ -376,3 +376,52 @@ def test_manual_control_for_another_system_is_ignored():
         sim.mav.manual_control_send(0, 0, 0, 500, 0, 0)  # 0: every system
         sim.run(0.1)
         assert sim.vehicle.manual_ok()
+
+
+INJECT_FAILURE, GPS_UNIT, FAILURE_OFF = 420, 4, 1
+FAILING = config.with_value(CFG, "SYS_FAILURE_EN", True)
+
+
+def _gps_off(sim: LiveSim, js: Joystick) -> None:
+    """MAVSDK's Failure.inject(SENSOR_GPS, OFF): MAV_CMD_INJECT_FAILURE (unit 4, type 1)."""
+    sim.mav.command_long_send(1, 1, INJECT_FAILURE, 0, GPS_UNIT, FAILURE_OFF, 0, 0, 0, 0, 0)
+    assert sim.wait("COMMAND_ACK", lambda m: m.command == INJECT_FAILURE, 2.0, each=js).result == ACCEPTED
+
+
+@pytest.mark.parametrize(
+    ("mode", "after"),
+    [(Mode.POSCTL, Mode.ALTCTL), (Mode.ALTCTL, Mode.ALTCTL), (Mode.STABILIZED, Mode.STABILIZED)],
+)
+def test_gps_loss_in_flight_follows_px4s_mode_requirements(mode, after):
+    """GPS off in flight: EKF2_NOAID_TOUT later (GPS_LOSS_S) Position, which needs a position, falls
+    back to Altitude with a STATUSTEXT (PX4's mode fallback); Altitude and Stabilized need none and fly
+    on. None of them lands."""
+    from vfc.vehicle.navigator import GPS_LOSS_S
+
+    with LiveSim(FAILING) as sim:
+        js = Joystick(sim)
+        _take_off(sim, js)  # (in Position: Stabilized arms at low throttle only)
+        assert _mode(sim, js, mode) == ACCEPTED
+        _gps_off(sim, js)
+        sim.clear()
+        js.fly(GPS_LOSS_S + 1.0)
+        texts = [m.text for m in sim.take("STATUSTEXT")]
+        assert sim.vehicle.mode is after and sim.vehicle.armed and sim.vehicle.crashed_at is None
+        assert any("GPS lost), ALTCTL" in t for t in texts) == (mode is not after), texts
+        assert _heartbeat_mode(sim, js) == px4_custom_mode(after)
+        assert sim.vehicle.plant.x[2] > 3.0  # still flying at about the height it had
+
+
+def test_arming_without_gps_is_refused_only_in_a_mode_that_needs_a_position():
+    """PX4 arms without GPS in Stabilized and Altitude, not in Position (COM_ARM_WO_GPS's behaviour)."""
+    with LiveSim(FAILING) as sim:
+        js = Joystick(sim)
+        js.fly(0.2)
+        _gps_off(sim, js)
+        for mode, ok in ((Mode.POSCTL, False), (Mode.STABILIZED, True)):
+            assert _mode(sim, js, mode) == ACCEPTED
+            js.set(z=0)  # throttle low, as a pilot arms
+            sim.mav.command_long_send(1, 1, ARM, 0, 1, 0, 0, 0, 0, 0, 0)
+            ack = sim.wait("COMMAND_ACK", lambda m: m.command == ARM, 2.0, each=js)
+            assert (ack.result == ACCEPTED) == ok, mode
+        assert sim.vehicle.armed

@@ -343,3 +343,21 @@ def test_mavsdk_offboard_attitude_example(run):
     ob.stop()
     watch.until("in hold", lambda t: t["flight_mode"] is FlightMode.HOLD, 5.0)
     assert watch.last["armed"]
+
+
+def test_gps_loss_keeps_attitude_offboard_flying():
+    """PX4's offboard mode requirements follow the setpoint type: attitude setpoints need no position,
+    so GPS off (MAV_CMD_INJECT_FAILURE) leaves the vehicle in OFFBOARD on them past EKF2_NOAID_TOUT
+    (GPS_LOSS_S); back on position setpoints, which need one, the GPS failsafe lands it."""
+    from vfc.vehicle.navigator import GPS_LOSS_S
+
+    with LiveSim(config.with_value(CFG, "SYS_FAILURE_EN", True)) as sim:
+        _, level = _hover_in_offboard(sim)
+        assert sim.command(420, 4, 1).result == ACCEPTED  # GPS off
+        sim.run(GPS_LOSS_S + 1.0, level)
+        assert sim.vehicle.mode.name == "OFFBOARD" and sim.vehicle.armed
+        assert abs(sim.vehicle.plant.x[2] - HOVER_M) < 0.5 and sim.vehicle.crashed_at is None
+        x = sim.vehicle.plant.x
+        sim.clear()
+        sim.until(lambda: sim.vehicle.mode.name == "LAND", 1.0, lambda: sim.setpoint_ned(x[1], x[0], -x[2]))
+        assert any("GPS lost), LAND" in m.text for m in sim.take("STATUSTEXT"))

@@ -86,7 +86,6 @@ class VehicleBase:
     _failed: list[bool]
     _any_failed: bool
     _gps_off_t: float
-    _gps_failsafe: bool
     _schedule: Schedule
     _scenario: bool
     # Offboard.

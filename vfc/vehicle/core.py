@@ -87,7 +87,6 @@ class Vehicle(Parameters, Modes, Navigator, Missions, Offboard, Manual, LandDete
         self._failed = [False] * 4
         self.gps_failed = False  # GPS failure injected (MAV_CMD_INJECT_FAILURE, unit GPS)
         self._gps_off_t = 0.0
-        self._gps_failsafe = False
         self._schedule = Schedule()
         self._scenario = False
         self._ob: OffboardTarget | AttitudeTarget | None = None

@@ -132,10 +132,10 @@ class Disturbances(VehicleBase):
         return ACCEPTED
 
     def fail_gps(self, failed: bool) -> Reply:
-        """GPS off (or back): no fix; in flight, after GPS_LOSS_S without it, the vehicle lands."""
+        """GPS off (or back): no fix; in flight, after GPS_LOSS_S without it, a mode that needs a position
+        falls back (vfc.vehicle.navigator: Position to Altitude, the others to Land)."""
         if failed and not self.gps_failed:
             self._gps_off_t = self.t
-            self._gps_failsafe = False
         self.gps_failed = failed
         self._status = None
         self._notice(Severity.WARNING, f"Failure injected: GPS {'off' if failed else 'ok'}")

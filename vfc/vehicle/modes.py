@@ -29,8 +29,8 @@ class Modes(VehicleBase):
                 return deny("Arming denied: not landed")
             if any(self._failed):
                 return deny("Arming denied: motor failure")
-            if self.gps_failed:
-                return deny("Arming denied: no GPS")
+            if self.gps_failed and self._modes[self.mode].needs_position(self):
+                return deny(f"Arming denied: no GPS ({self.mode.name} needs a position)")
             why = self._modes[self.mode].arm_denial(self)  # PX4's mode requirements
             if why:
                 return deny(why)

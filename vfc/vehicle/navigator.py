@@ -17,7 +17,7 @@ from vfc.plant.state import PITCH, ROLL, X, Y, Z
 from vfc.vehicle.base import Vec3, VehicleBase
 
 YAW_RATE_NAV_RADS = 1.5  # yaw rate of the navigator's own moves (take-off, missions, RTL)
-GPS_LOSS_S = 5.0  # without GPS this long in flight, no position (PX4's EKF2_NOAID_TOUT): land
+GPS_LOSS_S = 5.0  # without GPS this long in flight, no position (PX4's EKF2_NOAID_TOUT): failsafe
 BELOW_GROUND_M = -0.5  # the goal of a descent: below the ground, so the land detector ends it
 LAND_SLOW_BELOW_M = 2.0  # a descent below this height flies at MPC_LAND_SPEED
 ARRIVE_Z_MIN_M = 0.2  # an arrival needs the height within max(radius, this)
@@ -103,15 +103,15 @@ class Navigator(VehicleBase):
             mode = to
         if (
             self.gps_failed
-            and not self._gps_failsafe
             and self.motors is Motors.FLY
+            and mode is not Mode.LAND
             and t - self._gps_off_t >= GPS_LOSS_S
-        ):
-            self._gps_failsafe = True
-            self._notice(Severity.CRITICAL, "Failsafe: no global position (GPS lost), LAND")
-            if mode is not Mode.LAND:
-                self._enter(Mode.LAND)
-                mode = Mode.LAND
+            and self._modes[mode].needs_position(self)
+        ):  # (PX4's mode fallback: Position -> Altitude, any other mode needing a position -> Land)
+            to = Mode.ALTCTL if mode is Mode.POSCTL else Mode.LAND
+            self._notice(Severity.CRITICAL, f"Failsafe: no global position (GPS lost), {to.name}")
+            self._enter(to)
+            mode = to
         return self._check_fence(x, mode)
 
     def _check_fence(self, x: tuple[float, ...], mode: Mode) -> Mode:

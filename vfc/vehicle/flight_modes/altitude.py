@@ -37,6 +37,10 @@ class AltitudeMode(ManualMode):
         self._packed: np.ndarray | None = None  # the gains as the compiled laws read them
         self._dz = 0.0  # d_hat_{1,z} of the z law, m/s^2
 
+    def needs_position(self, v: VehicleBase) -> bool:
+        """No: it holds the height alone (a barometer's; here the true one), as PX4 does without GPS."""
+        return False
+
     def _position_gains(self, v: VehicleBase) -> PositionGains:
         if self._gains is None or self._cfg is not v.cfg:
             self._cfg, self._gains = v.cfg, PositionGains.from_config(v.cfg)

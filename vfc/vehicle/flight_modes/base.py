@@ -37,6 +37,11 @@ class FlightMode:
         """Why arming in this mode is refused ("" when it is not): PX4's mode requirements."""
         return f"Arming denied: not in {self.mode.name}" if self.prevents_arming else ""
 
+    def needs_position(self, v: VehicleBase) -> bool:
+        """PX4's mode requirement of a global position (mode_req_global_position / local_position):
+        without GPS such a mode cannot be armed in, and in flight the GPS failsafe leaves it."""
+        return True
+
     def enter(self, v: VehicleBase, prev: Mode) -> None:
         """Entered from prev (the reference already restarted at the vehicle)."""
 

@@ -35,6 +35,11 @@ class OffboardMode(FlightMode):
     def arm_denial(self, v: VehicleBase) -> str:
         return "" if v.offboard_ready() else "Arming denied: no offboard setpoints"
 
+    def needs_position(self, v: VehicleBase) -> bool:
+        """Position, velocity and acceleration targets do; attitude and rate targets do not (PX4's
+        offboard mode requirements follow the setpoint type)."""
+        return not isinstance(v._ob, AttitudeTarget)
+
     def enter(self, v: VehicleBase, prev: Mode) -> None:
         x = v.plant.x
         v._ob_vel = [x[VX], x[VY], x[VZ]]

@@ -26,6 +26,10 @@ class StabilizedMode(ManualMode):
     label = "Stabilized"
     climb_rate_mode = False
 
+    def needs_position(self, v: VehicleBase) -> bool:
+        """No: it flies on the attitude alone (PX4 keeps it without GPS)."""
+        return False
+
     def lift_height(self, v: VehicleBase) -> float:
         """The motors follow the throttle as soon as it leaves the bottom."""
         return 1.0 if v.sticks().throttle >= THROTTLE_LOW else 0.0
