@@ -319,3 +319,78 @@ def test_speed_limits_and_yaw_laws():
     assert circle_yaw(Circle(c.center_enu_m, 2.0, 1.0, True, OrbitYaw.UNCONTROLLED), p, 0.3, 0.4) == 0.4
     assert closest_on_circle(c.center_enu_m, 2.0, (9.0, 5.0, 0.0), 0.0) == (7.0, 5.0, 3.0)
     assert closest_on_circle(c.center_enu_m, 2.0, (5.0, 5.0, 3.0), 0.0) == (3.0, 5.0, 3.0)  # backs out west
+
+
+RC_CONTROLLED = 4  # ORBIT_YAW_BEHAVIOUR_RC_CONTROLLED
+
+
+class Sticks:
+    """A manual control source, as QGC's virtual joystick: MANUAL_CONTROL every 40 ms of vehicle time
+    (x pitch, y roll, r yaw in -1000..1000, z throttle 0..1000), to pass as `each` to every run and wait
+    (a source that stops is a manual control loss: PX4's failsafe)."""
+
+    def __init__(self, s: LiveSim) -> None:
+        self.s, self.next = s, s.t
+        self.set()
+
+    def set(self, x: int = 0, y: int = 0, z: int = 500, r: int = 0) -> None:
+        self.xyzr = (x, y, z, r)
+
+    def __call__(self) -> None:
+        if self.s.t >= self.next - 1e-9:
+            self.s.mav.manual_control_send(1, *self.xyzr, 0)
+            self.next = self.s.t + 0.04
+
+
+def test_sticks_adjust_radius_speed_height_and_rc_yaw_as_px4():
+    """FlightTaskOrbit::_adjustParametersByStick with a joystick streaming: full pitch forward for 1 s
+    shrinks the radius by MPC_XY_CRUISE x 1 s, full roll right for 0.5 s lowers PX4's signed speed by
+    MPC_ACC_HOR x 0.5 s; once circling, in RC_CONTROLLED the yaw stick turns the nose and throttle up
+    climbs the circle at MPC_Z_VEL_MAX_UP; centred sticks change nothing, and the vehicle follows the
+    circle it is told."""
+    f = CFG.flight
+    with LiveSim(CFG) as s:
+        _flying(s)
+        js = Sticks(s)
+        ack = _orbit_int(s, (15.0, 2.0, RC_CONTROLLED, NAN), 20.0, 0.0, s.ap.geo.alt0 + 10.0)
+        assert ack.result == ACCEPTED
+        s.take("LOCAL_POSITION_NED")
+        s.run(25.0, js)
+        track = [(m.time_boot_ms * 1e-3, m.x, m.y, m.z, m.vx, m.vy) for m in s.take("LOCAL_POSITION_NED")]
+        _on_circle_from(track, (20.0, 0.0), 15.0, 0.05, -10.0)
+        s.take("ORBIT_EXECUTION_STATUS")
+        o = s.wait("ORBIT_EXECUTION_STATUS", each=js)  # centred sticks: nothing changed
+        assert (o.radius, o.z) == (15.0, pytest.approx(s.ap.geo.alt0 + 10.0))
+        js.set(x=1000)
+        s.run(1.0, js)
+        js.set()
+        s.take("ORBIT_EXECUTION_STATUS")
+        r1 = s.wait("ORBIT_EXECUTION_STATUS", each=js).radius
+        assert r1 == pytest.approx(15.0 - f.cruise_speed, abs=0.05)
+        js.set(y=1000)
+        s.run(0.5, js)
+        js.set()
+        speed = 2.0 - f.acc_hor * 0.5
+        s.take("LOCAL_POSITION_NED")
+        s.run(8.0, js)
+        late = [(m.x, m.y, m.vx, m.vy) for m in s.take("LOCAL_POSITION_NED")][200:]
+        assert all(abs(math.hypot(n - 20.0, e) - r1) < 0.2 for n, e, _, _ in late)
+        assert all(abs(math.hypot(vn, ve) - speed) < 0.1 for _, _, vn, ve in late)
+        heading = s.wait("ATTITUDE", each=js).yaw
+        js.set(r=1000)  # yaw stick right: the nose turns clockwise (NED yaw grows)
+        s.run(0.5, js)
+        js.set()
+        s.run(2.0, js)
+        turned = math.remainder(s.wait("ATTITUDE", each=js).yaw - heading, 2.0 * math.pi)
+        assert turned > 0.5, turned
+        d0 = s.local_ned()[2]
+        js.set(z=1000)
+        s.run(2.0, js)
+        js.set()
+        s.run(3.0, js)
+        climbed = d0 - s.local_ned()[2]
+        assert 2.0 * f.climb_speed - 1.5 < climbed < 2.0 * f.climb_speed + 0.5, climbed
+        s.take("ORBIT_EXECUTION_STATUS")
+        o = s.wait("ORBIT_EXECUTION_STATUS", each=js)
+        assert o.z == pytest.approx(s.ap.geo.alt0 + 10.0 + climbed, abs=0.3)
+        assert s.vehicle.crashed_at is None and s.vehicle.mode.name == "ORBIT"

@@ -12,15 +12,24 @@ radial correction; here the reference moves along the circle itself (position, v
 acceleration fed forward, so the paper's position law follows it), speed ramped within the never-flip
 limits (vfc.control.reference.ramp_velocity). World ENU, SI; PX4's positive speed (clockwise seen from
 above) is a negative angular rate about z up.
+
+With manual control (MANUAL_CONTROL, fresh within COM_RC_LOSS_T) the sticks adjust the orbit as PX4's
+FlightTaskOrbit::_adjustParametersByStick does: the pitch stick the radius (forward: smaller, at
+MPC_XY_CRUISE m/s at full stick), the roll stick the speed (right: toward counter-clockwise, at
+MPC_ACC_HOR m/s^2); with the front tangent to the circle the two swap, signed by the commanded
+direction. Once circling, the throttle climbs or descends the circle as Altitude mode does
+(MPC_Z_VEL_MAX_UP/DN, ramped at MPC_ACC_UP_MAX/DOWN_MAX), and in ORBIT_YAW_BEHAVIOUR_RC_CONTROLLED the
+yaw stick turns the heading (MPC_MAN_Y_MAX). Centred sticks, or none, change nothing.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 from vfc.choices import OrbitYaw
+from vfc.control.manual import climb_rate, expo_deadzone, yaw_rate
 from vfc.control.reference import ramp_velocity
 from vfc.control.setpoint import Setpoint
 from vfc.flight_types import ACCEPTED, MAX_POS_M, Mode, Motors, Reply
@@ -166,6 +175,7 @@ class OrbitMode(FlightMode):
         self.phase = 0.0  # angle of the reference about the centre (ENU, from east, CCW), rad
         self.speed = 0.0  # the reference's tangential speed, ENU sign (> 0 counter-clockwise), m/s
         self.accel = 0.0  # and its rate, m/s^2
+        self.climb = 0.0  # the circle's climb rate the throttle asks, ramped, m/s up
 
     def select(self, v: VehicleBase) -> Reply | None:
         return None if v.armed and v.motors is Motors.FLY else deny("Orbit denied: not flying")
@@ -175,6 +185,7 @@ class OrbitMode(FlightMode):
         self.circle = fresh_circle(v)
         self.held_yaw = v.plant.x[YAW]
         self.approaching = True  # from the vehicle (the reference restarted there)
+        self.climb = 0.0
 
     def _approach(self, v: VehicleBase) -> None:
         """Fly to the circle again from where the reference is now (its motion kept)."""
@@ -196,6 +207,7 @@ class OrbitMode(FlightMode):
     def step(self, v: VehicleBase, t: float, x: State, dtn: float) -> None:
         if v.motors is not Motors.FLY:
             return
+        self._sticks(v, dtn)
         c = self.circle
         if self.approaching:
             ref = (v._ref[0], v._ref[1], v._ref[2])
@@ -209,11 +221,45 @@ class OrbitMode(FlightMode):
             return
         self._circle_step(v, x, dtn)
 
+    def _sticks(self, v: VehicleBase, dtn: float) -> None:
+        """The orbit adjusted by the sticks over dtn (see the module docstring): PX4's
+        _adjustParametersByStick and _sanitizeParams, then, circling, the throttle's climb and the RC yaw."""
+        s, f = v.sticks(), v.cfg.flight
+        c = self.circle
+        pitch = expo_deadzone(s.pitch, f.xy_man_expo, f.hold_dz)
+        roll = expo_deadzone(s.roll, f.xy_man_expo, f.hold_dz)
+        if pitch or roll:
+            r, speed = c.radius_m, c.speed_mps
+            if c.yaw is OrbitYaw.TANGENT:
+                sign = 1.0 if c.clockwise else -1.0
+                r -= sign * roll * dtn * f.cruise_speed
+                speed += sign * pitch * dtn * f.acc_hor
+            else:
+                r -= pitch * dtn * f.cruise_speed
+                speed -= roll * dtn * f.acc_hor
+            r = min(max(r, RADIUS_MIN_M), f.orbit_rad_max)
+            c = replace(c, radius_m=r, speed_mps=orbit_speed(r, speed, f.xy_vel_max, _centripetal_max(v)))
+        if not self.approaching:
+            want = climb_rate(s.throttle, f.climb_speed, f.descent_speed, f.z_man_expo, f.hold_dz)
+            step = (f.acc_up if want > self.climb else f.acc_down) * dtn  # (MPC_ACC_UP_MAX up, _DOWN_MAX down)
+            self.climb += min(max(want - self.climb, -step), step)
+            cx, cy, cz = c.center_enu_m
+            cz += self.climb * dtn
+            if cz <= 0.0:
+                cz, self.climb = 0.0, 0.0
+            if self.climb:
+                c = replace(c, center_enu_m=(cx, cy, cz))
+            if c.yaw is OrbitYaw.RC:
+                rate = yaw_rate(s.yaw, math.radians(f.man_yaw_max), f.yaw_expo, f.hold_dz)
+                self.held_yaw = wrap_pi(self.held_yaw + rate * dtn)
+        self.circle = c
+
     def _start_circle(self, v: VehicleBase) -> None:
         c = self.circle
         self.approaching = False
         self.phase = math.atan2(v._ref[1] - c.center_enu_m[1], v._ref[0] - c.center_enu_m[0])
         self.speed = self.accel = 0.0  # PX4 resets the orbit's velocity slew rate to zero
+        self.climb = 0.0
         if c.yaw is OrbitYaw.RC:
             self.held_yaw = v._yaw_ref
 
@@ -232,7 +278,7 @@ class OrbitMode(FlightMode):
         cos, sin = math.cos(self.phase), math.sin(self.phase)
         cx, cy, cz = c.center_enu_m
         pos = (cx + r * cos, cy + r * sin, cz)
-        vel = (-s * sin, s * cos, 0.0)
+        vel = (-s * sin, s * cos, self.climb)
         acc = (-s * s / r * cos - a * sin, -s * s / r * sin + a * cos, 0.0)
         want = circle_yaw(c, (x[X], x[Y], x[Z]), self.held_yaw, x[YAW])
         if c.yaw is OrbitYaw.UNCONTROLLED:
