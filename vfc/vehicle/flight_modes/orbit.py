@@ -241,7 +241,7 @@ class OrbitMode(FlightMode):
             c = replace(c, radius_m=r, speed_mps=orbit_speed(r, speed, f.xy_vel_max, _centripetal_max(v)))
         if not self.approaching:
             want = climb_rate(s.throttle, f.climb_speed, f.descent_speed, f.z_man_expo, f.hold_dz)
-            step = (f.acc_up if want > self.climb else f.acc_down) * dtn  # (MPC_ACC_UP_MAX up, _DOWN_MAX down)
+            step = (f.acc_up if want > self.climb else f.acc_down) * dtn  # (MPC_ACC_UP_MAX, _DOWN_MAX)
             self.climb += min(max(want - self.climb, -step), step)
             cx, cy, cz = c.center_enu_m
             cz += self.climb * dtn
