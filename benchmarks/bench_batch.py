@@ -129,7 +129,8 @@ def main() -> None:
             label = f"{cores} threads" if threads is None else "1 thread"
             print(
                 f"  vfc montecarlo --n {n} --duration {args.mc_duration:g}, {label}: {wall:7.2f} s wall, "
-                f"{rate:12,.0f} vehicle-steps/s"
+                f"{rate:12,.0f} vehicle-steps/s ({1e6 / rate:.3f} us a vehicle-step: compare "
+                "bench_floor.py's libm floor on all cores)"
             )
             if n == 1000 and threads is None:
                 verdict = "met" if rate >= TARGET else "NOT met"

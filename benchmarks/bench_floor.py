@@ -14,7 +14,10 @@ What it does:
    compiled loop;
 3. times the real compiled tick: the flight loop over a 10 s flight (vfc.core.entry.fly), per tick,
    which also writes the telemetry row and runs the scenario's bookkeeping;
-and prints the tick against both floors. The machine may be shared: compare the ratios of one run.
+and prints the tick against both floors; then the libm floor on every core at once (one chain a
+core, numba prange: what a batch of vehicles could reach at best, against which
+benchmarks/bench_batch.py's vehicle-steps/s compare). The machine may be shared: compare the ratios
+of one run.
 """
 
 from __future__ import annotations
@@ -188,6 +191,34 @@ def main() -> None:
     )
     for label, us in floors.items():
         print(f"floor, {label}: {us:.3f} us; the tick is {tick_us / us:.2f}x of it")
+    cores, par_us = parallel_floor(straight_line(libm, n_pow, 0), m, args.repeat)
+    print(
+        f"libm floor on all {cores} cores at once (one chain a core): {par_us:.3f} us a vehicle-step, "
+        f"{1.0 / par_us:.2f}M vehicle-steps/s at most (compare bench_batch.py's figures)"
+    )
+
+
+def parallel_floor(f, m: int, repeat: int) -> tuple[int, float]:
+    """The chain f run m times on each of numba's threads at once: (threads, us per chain run over
+    all of them, i.e. per vehicle-step of a batch at that floor)."""
+    import numba
+    from numba import njit, prange
+
+    @njit(parallel=True)
+    def spread(n, m):
+        out = 0.0
+        for i in prange(n):
+            out += f(0.3 + 0.01 * i, 0.9, 0.45, 0.75, m)
+        return out
+
+    n = numba.config.NUMBA_NUM_THREADS
+    spread(n, 1)
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        spread(n, m)
+        best = min(best, time.perf_counter() - t0)
+    return n, best / (n * m) * 1e6
 
 
 if __name__ == "__main__":
