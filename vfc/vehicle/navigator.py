@@ -104,7 +104,6 @@ class Navigator(VehicleBase):
         if (
             self.gps_failed
             and self.motors is Motors.FLY
-            and mode is not Mode.LAND
             and t - self._gps_off_t >= GPS_LOSS_S
             and self._modes[mode].needs_position(self)
         ):  # (PX4's mode fallback: Position -> Altitude, any other mode needing a position -> Land)

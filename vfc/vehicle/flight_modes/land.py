@@ -19,6 +19,11 @@ class LandMode(FlightMode):
     disarmed_to = Mode.HOLD
     prevents_arming = True  # PX4: Land and Return cannot be armed in
 
+    def needs_position(self, v: VehicleBase) -> bool:
+        """No: Land is where a lost position falls back to (PX4 descends without one; vfc's Land
+        still holds x and y, the simulated position being the truth)."""
+        return False
+
     def enter(self, v: VehicleBase, prev: Mode) -> None:
         x = v.plant.x
         v._go((x[X], x[Y], BELOW_GROUND_M), x[YAW])
